@@ -1,0 +1,92 @@
+"""Colour detection with OpenCV: HSV thresholds from a named-colour table.
+
+A pixel belongs to a colour when its hue lies in one of the colour's hue ranges and its
+saturation and value are above the colour's minima (OpenCV scales: hue 0-179, S and V
+0-255).  Red wraps around hue 0, so it has two ranges.
+
+For each colour the detector returns the fraction of matching pixels and the bearing of
+their horizontal centroid, from a pinhole model of the camera::
+
+    f = (W / 2) / tan(hfov / 2)          focal length in pixels
+    bearing = atan((W / 2 - u_c) / f)    rad, positive to the left (counter-clockwise)
+
+where ``u_c`` is the centroid column measured from the image's left edge (pixel centres at
+``u + 0.5``).  It works on any ``HxWx3 uint8`` RGB image, rendered or synthetic.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Iterable
+
+import cv2
+import numpy as np
+
+
+@dataclass(frozen=True)
+class HsvRange:
+    """One colour: hue intervals (inclusive, OpenCV units) and saturation/value minima."""
+
+    hues: tuple[tuple[int, int], ...]
+    s_min: int = 100
+    v_min: int = 50
+
+
+COLOR_TABLE: dict[str, HsvRange] = {
+    "red": HsvRange(hues=((0, 8), (172, 179))),
+    "orange": HsvRange(hues=((9, 19),)),
+    "yellow": HsvRange(hues=((20, 34),)),
+    "green": HsvRange(hues=((35, 85),)),
+    "blue": HsvRange(hues=((95, 130),)),
+}
+
+
+@dataclass(frozen=True)
+class ColorBlob:
+    """Detection result: pixel ``fraction`` in [0, 1] and centroid ``bearing_rad`` (NaN if none)."""
+
+    fraction: float
+    bearing_rad: float
+    centroid_px: float
+
+
+def color_mask(image: np.ndarray, color: str, table: dict[str, HsvRange] = COLOR_TABLE) -> np.ndarray:
+    """Boolean ``HxW`` mask of the pixels of ``color`` in an RGB ``uint8`` image."""
+    _check_image(image)
+    try:
+        rng = table[color]
+    except KeyError:
+        raise KeyError(f"unknown colour {color!r}; known: {', '.join(sorted(table))}") from None
+    hsv = cv2.cvtColor(np.ascontiguousarray(image), cv2.COLOR_RGB2HSV)
+    mask = np.zeros(image.shape[:2], dtype=np.uint8)
+    for lo, hi in rng.hues:
+        mask |= cv2.inRange(hsv, (lo, rng.s_min, rng.v_min), (hi, 255, 255))
+    return mask.astype(bool)
+
+
+def detect_colors(image: np.ndarray, colors: Iterable[str] = ("red",), hfov_deg: float = 60.0,
+                  table: dict[str, HsvRange] = COLOR_TABLE) -> dict[str, ColorBlob]:
+    """Pixel fraction and centroid bearing of each named colour in ``image``."""
+    _check_image(image)
+    h, w = image.shape[:2]
+    focal = (w / 2) / math.tan(math.radians(hfov_deg) / 2)
+    cols = np.arange(w) + 0.5
+    out = {}
+    for name in colors:
+        mask = color_mask(image, name, table)
+        count = int(mask.sum())
+        if count == 0:
+            out[name] = ColorBlob(0.0, math.nan, math.nan)
+            continue
+        u = float((mask.sum(axis=0) * cols).sum() / count)
+        out[name] = ColorBlob(count / (h * w), math.atan((w / 2 - u) / focal), u)
+    return out
+
+
+def _check_image(image: np.ndarray) -> None:
+    if not (isinstance(image, np.ndarray) and image.ndim == 3 and image.shape[2] == 3
+            and image.dtype == np.uint8):
+        shape = getattr(image, "shape", None)
+        dtype = getattr(image, "dtype", type(image).__name__)
+        raise ValueError(f"expected an HxWx3 uint8 RGB image, got shape {shape} dtype {dtype}")

@@ -1,0 +1,258 @@
+"""The robot's sensors, each with its own period, noise and seeded generator.
+
+Frames: the robot frame has x forward, y left, z up.  Bearings and LiDAR angles are
+measured in it, counter-clockwise from x, in radians.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import pybullet as pb
+
+from .bodies import RobotBody, link_pose
+from .color import ColorBlob, detect_colors
+from .spec import CameraSpec, ImuSpec, LidarSpec, OdometrySpec, RobotSpec
+
+G_STANDARD = 9.81  # m/s^2, the paper's g in a = sqrt(x^2 + y^2 + (z - g)^2)
+
+
+def vibration(accel: np.ndarray, g: float = G_STANDARD) -> np.ndarray:
+    """The paper's vibration magnitude ``a = sqrt(x^2 + y^2 + (z - g)^2)`` (m/s^2).
+
+    ``accel`` is specific force in the robot frame, ``(..., 3)``; a robot at rest reads
+    ``(0, 0, g)`` and so a vibration of 0.
+    """
+    accel = np.asarray(accel, dtype=float)
+    return np.sqrt(accel[..., 0] ** 2 + accel[..., 1] ** 2 + (accel[..., 2] - g) ** 2)
+
+
+# --------------------------------------------------------------------------- LiDAR
+
+
+@dataclass
+class LidarScan:
+    """One scan: ``angles`` (rad, robot frame) and ``ranges`` (m; ``inf`` = no valid return)."""
+
+    t: float
+    angles: np.ndarray
+    ranges: np.ndarray
+
+
+class Lidar:
+    """A planar scanning LiDAR cast as one ``rayTestBatch`` per scan.
+
+    Returns below ``range_min_m`` or beyond ``range_max_m`` are invalid (``inf``), as a
+    real scanner reports no distance there.  Valid ranges get Gaussian noise
+    ``N(0, noise_std_m^2)``.
+    """
+
+    def __init__(self, spec: LidarSpec, rng: np.random.Generator):
+        self.spec = spec
+        self.rng = rng
+        half = math.radians(spec.fov_deg) / 2
+        if spec.fov_deg >= 360:
+            self.angles = -math.pi + np.arange(spec.n_rays) * 2 * math.pi / spec.n_rays
+        else:
+            self.angles = np.linspace(-half, half, spec.n_rays)
+        self._local_dirs = np.stack([np.cos(self.angles), np.sin(self.angles),
+                                     np.zeros_like(self.angles)], axis=1)
+
+    def scan(self, client, robot: RobotBody, t: float) -> LidarScan:
+        pos, rot = link_pose(client, robot.body, robot.link(self.spec.link))
+        dirs = self._local_dirs @ rot.T
+        starts = np.broadcast_to(pos, dirs.shape)
+        ends = pos + dirs * self.spec.range_max_m
+        hits = client.rayTestBatch(starts.tolist(), ends.tolist(), numThreads=1)
+        frac = np.fromiter((h[2] if h[0] >= 0 else np.inf for h in hits), dtype=float,
+                           count=len(hits))
+        ranges = frac * self.spec.range_max_m
+        if self.spec.noise_std_m > 0:
+            ranges = ranges + self.rng.normal(0.0, self.spec.noise_std_m, ranges.shape)
+        ranges[(ranges < self.spec.range_min_m) | (ranges > self.spec.range_max_m)] = np.inf
+        return LidarScan(t=t, angles=self.angles.copy(), ranges=ranges)
+
+
+# --------------------------------------------------------------------------- camera
+
+
+@dataclass
+class CameraFrame:
+    """An RGB frame (``HxWx3 uint8``) and the colours detected in it."""
+
+    t: float
+    image: np.ndarray
+    colors: dict[str, ColorBlob]
+
+
+class Camera:
+    """Forward pinhole camera rendered by pybullet's CPU (tiny) renderer."""
+
+    def __init__(self, spec: CameraSpec, rng: np.random.Generator, colors: tuple[str, ...]):
+        self.spec = spec
+        self.rng = rng
+        self.colors = colors
+        self._proj = pb.computeProjectionMatrixFOV(
+            fov=spec.vfov_deg, aspect=spec.width_px / spec.height_px,
+            nearVal=spec.near_m, farVal=spec.far_m)
+
+    def render(self, client, robot: RobotBody) -> np.ndarray:
+        pos, rot = link_pose(client, robot.body, robot.link(self.spec.link))
+        view = client.computeViewMatrix(pos.tolist(), (pos + rot[:, 0]).tolist(), rot[:, 2].tolist())
+        _, _, rgba, _, _ = client.getCameraImage(
+            self.spec.width_px, self.spec.height_px, view, self._proj,
+            renderer=pb.ER_TINY_RENDERER, flags=pb.ER_NO_SEGMENTATION_MASK, shadow=0)
+        rgb = np.asarray(rgba, dtype=np.uint8).reshape(self.spec.height_px, self.spec.width_px, 4)[..., :3]
+        if self.spec.noise_std > 0:
+            noisy = rgb + self.rng.normal(0.0, self.spec.noise_std, rgb.shape)
+            rgb = np.clip(np.rint(noisy), 0, 255).astype(np.uint8)
+        return np.ascontiguousarray(rgb)
+
+    def capture(self, client, robot: RobotBody, t: float) -> CameraFrame:
+        image = self.render(client, robot)
+        return CameraFrame(t=t, image=image, colors=detect_colors(image, self.colors, self.spec.hfov_deg))
+
+
+# --------------------------------------------------------------------------- IMU
+
+
+@dataclass
+class ImuReading:
+    """IMU samples of the last control period.
+
+    ``accel`` is specific force in the robot frame (m/s^2, gravity included: a robot at
+    rest reads about (0, 0, 9.81)), ``gyro`` the angular rate in the robot frame (rad/s),
+    ``vibration`` the paper's magnitude of each sample; shape ``(n,)`` or ``(n, 3)``.
+    """
+
+    t: np.ndarray
+    accel: np.ndarray
+    gyro: np.ndarray
+    vibration: np.ndarray
+
+    @property
+    def peak(self) -> float:
+        """Largest vibration in the period (m/s^2)."""
+        return float(self.vibration.max()) if self.vibration.size else 0.0
+
+
+class Imu:
+    """Accelerometer and gyro from the IMU link's velocity differences.
+
+    Each physics step ``k`` gives the link's world acceleration
+    ``a_k = (v_k - v_{k-1}) / dt`` and its specific force ``f = R^T (a_k - g_vec)`` with
+    ``g_vec = (0, 0, -g)``.  A sample averages the steps of its period (the boxcar an IMU's
+    digital low-pass applies before decimation) and adds white noise.
+    """
+
+    def __init__(self, spec: ImuSpec, rng: np.random.Generator, step_s: float, gravity: float):
+        self.spec = spec
+        self.rng = rng
+        self.step_s = step_s
+        self.g_vec = np.array([0.0, 0.0, -gravity])
+        self.steps_per_sample = int(round(spec.period_s / step_s))
+        self.reset_state(None, None)
+
+    def reset_state(self, v0, w0) -> None:
+        self._v_prev = None if v0 is None else np.asarray(v0, dtype=float)
+        self._acc_sum = np.zeros(3)
+        self._gyro_sum = np.zeros(3)
+        self._n = 0
+        self._samples: list[tuple[float, np.ndarray, np.ndarray]] = []
+
+    def after_step(self, client, robot: RobotBody, t: float) -> None:
+        """Call once after every physics step; ``t`` is the time at the end of the step."""
+        state = client.getLinkState(robot.body, robot.link(self.spec.link),
+                                    computeLinkVelocity=1, computeForwardKinematics=1)
+        v = np.array(state[6], dtype=float)
+        w = np.array(state[7], dtype=float)
+        rot = np.array(client.getMatrixFromQuaternion(state[5]), dtype=float).reshape(3, 3)
+        a = np.zeros(3) if self._v_prev is None else (v - self._v_prev) / self.step_s
+        self._v_prev = v
+        self._acc_sum += rot.T @ (a - self.g_vec)
+        self._gyro_sum += rot.T @ w
+        self._n += 1
+        if self._n == self.steps_per_sample:
+            acc = self._acc_sum / self._n + self.rng.normal(0.0, self.spec.accel_noise_std_m_s2, 3)
+            gyro = self._gyro_sum / self._n + self.rng.normal(0.0, self.spec.gyro_noise_std_rad_s, 3)
+            self._samples.append((t, acc, gyro))
+            self._acc_sum = np.zeros(3)
+            self._gyro_sum = np.zeros(3)
+            self._n = 0
+
+    def take(self, g: float) -> ImuReading:
+        """The samples since the last call, as one reading."""
+        samples, self._samples = self._samples, []
+        if not samples:
+            empty = np.zeros((0, 3))
+            return ImuReading(np.zeros(0), empty, empty, np.zeros(0))
+        t = np.array([s[0] for s in samples])
+        acc = np.stack([s[1] for s in samples])
+        gyro = np.stack([s[2] for s in samples])
+        return ImuReading(t, acc, gyro, vibration(acc, g))
+
+
+# --------------------------------------------------------------------------- odometry
+
+
+@dataclass
+class Pose:
+    """Planar pose in the arena frame: metres and radians (yaw wrapped to (-pi, pi])."""
+
+    x: float
+    y: float
+    yaw: float
+
+    def as_array(self) -> np.ndarray:
+        return np.array([self.x, self.y, self.yaw])
+
+
+def wrap_angle(a: float) -> float:
+    """Wrap an angle to (-pi, pi]."""
+    w = math.remainder(a, 2 * math.pi)
+    return math.pi if w == -math.pi else w
+
+
+@dataclass
+class Odometry:
+    """Dead reckoning from wheel encoders (see :class:`~snn_rat.world.spec.OdometrySpec`).
+
+    Per physics step, wheel travel ``d = dticks * (2 pi / ticks_per_rev) * r_believed *
+    (1 + slip)``, ``slip ~ N(0, slip_std^2)``; then with ``d = (d_l + d_r) / 2`` and
+    ``dtheta = (d_r - d_l) / b``, the pose moves by the midpoint rule
+    ``x += d cos(theta + dtheta / 2)``, ``y += d sin(theta + dtheta / 2)``,
+    ``theta += dtheta``.
+    """
+
+    spec: OdometrySpec
+    robot: RobotSpec
+    rng: np.random.Generator
+    pose: Pose = field(default_factory=lambda: Pose(0.0, 0.0, 0.0))
+    _ticks: tuple[int, int] = (0, 0)
+
+    def _count(self, angle: float) -> float:
+        n = self.spec.ticks_per_rev
+        return math.floor(angle * n / (2 * math.pi)) if n else angle
+
+    def reset(self, pose: Pose, left_angle: float, right_angle: float) -> None:
+        self.pose = Pose(pose.x, pose.y, pose.yaw)
+        self._ticks = (self._count(left_angle), self._count(right_angle))
+
+    def update(self, left_angle: float, right_angle: float) -> None:
+        n = self.spec.ticks_per_rev
+        per_tick = 2 * math.pi / n if n else 1.0
+        tl, tr = self._count(left_angle), self._count(right_angle)
+        dl = (tl - self._ticks[0]) * per_tick * self.robot.wheel_radius_m * (1 + self.spec.radius_error_left)
+        dr = (tr - self._ticks[1]) * per_tick * self.robot.wheel_radius_m * (1 + self.spec.radius_error_right)
+        self._ticks = (tl, tr)
+        if self.spec.slip_std > 0:
+            sl, sr = self.rng.normal(0.0, self.spec.slip_std, 2)
+            dl *= 1 + sl
+            dr *= 1 + sr
+        d = (dl + dr) / 2
+        dth = (dr - dl) / self.robot.wheel_separation_m
+        p = self.pose
+        mid = p.yaw + dth / 2
+        self.pose = Pose(p.x + d * math.cos(mid), p.y + d * math.sin(mid), wrap_angle(p.yaw + dth))
