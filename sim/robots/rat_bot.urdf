@@ -19,8 +19,9 @@
 
   <link name="base_link">
     <inertial>
-      <!-- battery pack behind the axle keeps the weight on the caster -->
-      <origin xyz="-0.025 0 0.04"/>
+      <!-- a low battery pack behind the axle: even pitched onto its nose (36 deg) the
+           centre of mass stays behind the wheels, so the robot rights itself -->
+      <origin xyz="-0.035 0 0.025"/>
       <mass value="1.4"/>
       <inertia ixx="0.0045" ixy="0" ixz="0" iyy="0.0045" iyz="0" izz="0.007"/>
     </inertial>

@@ -27,6 +27,7 @@ COLORS_RGBA: dict[str, tuple[float, float, float, float]] = {
     "yellow": (0.90, 0.85, 0.10, 1.0),
     "white": (0.88, 0.88, 0.86, 1.0),
     "grey": (0.55, 0.55, 0.55, 1.0),
+    "dark_grey": (0.30, 0.30, 0.32, 1.0),
     "black": (0.08, 0.08, 0.08, 1.0),
     "orange": (0.95, 0.55, 0.10, 1.0),
 }
@@ -63,12 +64,12 @@ class BumperField:
     """
 
     center_deg: float = 0.0
-    distance_m: float = 0.8
+    distance_m: float = 0.7
     count: int = 3
-    spacing_m: float = 0.16
+    spacing_m: float = 0.2
     height_m: float = 0.025
-    width_m: float = 0.10
-    top_width_m: float = 0.03
+    width_m: float = 0.14
+    top_width_m: float = 0.02
     length_m: float = 0.9
     orientation_deg: float = 0.0
 
@@ -125,7 +126,7 @@ class ArenaSpec:
     wall_thickness_m: float = 0.05
     segments: int = 72
     wall_color: str = "white"
-    floor_color: str = "grey"
+    floor_color: str = "dark_grey"
     floor_friction: float = 1.0
     arcs: tuple[WallArc, ...] = (WallArc(),)
     bumpers_enabled: bool = True
@@ -280,7 +281,7 @@ class RobotSpec:
     caster_link: str = "caster_link"
     wheel_radius_m: float = 0.04
     wheel_separation_m: float = 0.23
-    max_wheel_torque_nm: float = 0.6
+    max_wheel_torque_nm: float = 0.3
     max_wheel_speed_m_s: float = 0.5
     max_wheel_accel_m_s2: float = 1.0
     cruise_speed_m_s: float = 0.25

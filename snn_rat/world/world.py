@@ -48,6 +48,7 @@ class Observation:
     wall_contact: bool
     bumper_contact: bool
     wheel_speeds: tuple[float, float]
+    tilt_rad: float
 
 
 class World:
@@ -81,6 +82,13 @@ class World:
     @property
     def control_period_s(self) -> float:
         return self.robot_spec.physics.control_period_s
+
+    @property
+    def last(self) -> Observation:
+        """The most recent observation (from ``reset`` or ``step``)."""
+        if self._last is None:
+            raise RuntimeError("call reset(seed) first")
+        return self._last
 
     @property
     def t(self) -> float:
@@ -185,6 +193,11 @@ class World:
 
     # ------------------------------------------------------------------ reading
 
+    def tilt(self) -> float:
+        """Angle between the robot's z axis and the vertical (rad): 0 upright, pi/2 on its side."""
+        _, rot = link_pose(self.client, self.robot.body, -1)
+        return math.acos(max(-1.0, min(1.0, rot[2, 2])))
+
     def true_pose(self) -> Pose:
         pos, rot = link_pose(self.client, self.robot.body, -1)
         return Pose(float(pos[0]), float(pos[1]), wrap_angle(math.atan2(rot[1, 0], rot[0, 0])))
@@ -205,4 +218,5 @@ class World:
                            imu=self.imu.take(self.robot_spec.physics.gravity_m_s2),
                            true_pose=self.true_pose(), odom_pose=self.odometry.pose,
                            wall_contact=wall, bumper_contact=bumper,
-                           wheel_speeds=(float(self._cmd[0]), float(self._cmd[1])))
+                           wheel_speeds=(float(self._cmd[0]), float(self._cmd[1])),
+                           tilt_rad=self.tilt())

@@ -1,0 +1,108 @@
+"""Command line: ``snn-rat world | plot``.
+
+Arguments, output folders and progress only; the work is done by library functions.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+
+def _default_out(kind: str) -> Path:
+    return Path("runs") / f"{kind}-{time.strftime('%Y%m%d-%H%M%S')}"
+
+
+def cmd_world(args) -> int:
+    from . import record
+    from .config import to_dict
+    from .plots import save_world_figures
+    from .world.demo import DemoScript, demo_summary, run_world_demo
+    from .world.spec import load_arena, load_robot
+    from .world.world import World
+
+    overrides = tuple(args.set or ())
+    arena = load_arena(args.arena, overrides)
+    robot, urdf = load_robot(args.robot, overrides)
+    out = Path(args.out) if args.out else _default_out("world")
+    script = DemoScript()
+    config = {"arena": to_dict(arena), "robot": to_dict(robot), "urdf": str(urdf),
+              "script": to_dict(script), "seed": args.seed, "overrides": list(overrides)}
+    run_dir = record.create_run_dir(out, "world_demo", args.seed, config)
+    print(f"snn-rat world: arena {arena.name}, seed {args.seed} -> {run_dir}")
+    wall0 = time.perf_counter()
+    try:
+        with World(arena, robot, urdf=urdf, gui=args.gui) as world:
+            data = run_world_demo(world, args.seed, script)
+    except KeyboardInterrupt:
+        record.mark(run_dir, "interrupted")
+        print("interrupted; the run folder is marked incomplete", file=sys.stderr)
+        return 130
+    wall = time.perf_counter() - wall0
+    summary = demo_summary(data)
+    summary["real_time_factor"] = summary["duration_s"] / wall
+    record.write_arrays(run_dir / "world.npz", data)
+    record.write_json(run_dir / "summary.json", summary)
+    record.mark(run_dir, "complete")
+    figures = save_world_figures(record.load_run(run_dir))
+    print(f"  drove {summary['distance_m']:.2f} m in {summary['duration_s']:.1f} s of robot time "
+          f"({summary['real_time_factor']:.1f}x real time)")
+    print(f"  bumper crossings: peak vibration {', '.join(f'{p:.1f}' for p in summary['bumper_span_peaks_m_s2'])} m/s^2; "
+          f"flat driving max {summary['flat_driving_max_vibration_m_s2']:.2f} m/s^2")
+    print(f"  odometry error {100 * summary['odometry_error_m']:.1f} cm "
+          f"({100 * summary['odometry_error_fraction']:.1f}% of the distance)")
+    for f in figures:
+        print(f"  figure {f}")
+    return 0
+
+
+def cmd_plot(args) -> int:
+    from . import record
+    from .plots import save_world_figures
+
+    run = record.load_run(args.run)
+    if run.kind == "world_demo":
+        for f in save_world_figures(run):
+            print(f"figure {f}")
+        return 0
+    print(f"{args.run}: no figures defined for runs of kind {run.kind!r}", file=sys.stderr)
+    return 2
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="snn-rat", description=__doc__.splitlines()[0])
+    sub = p.add_subparsers(dest="command", required=True)
+
+    w = sub.add_parser("world", help="drive a scripted path through an arena and plot every sensor")
+    w.add_argument("arena", nargs="?", default="open_field",
+                   help="arena file, or a name in sim/arenas (default: open_field)")
+    w.add_argument("--robot", default="rat_bot", help="robot file, or a name in sim/robots")
+    w.add_argument("--out", help="run folder to create (default: runs/world-DATE-TIME)")
+    w.add_argument("--seed", type=int, default=0)
+    w.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="override a config key, e.g. arena.bumpers[0].height_m=0.02 (repeatable)")
+    w.add_argument("--gui", action="store_true", help="open pybullet's window (needs a display)")
+    w.set_defaults(func=cmd_world)
+
+    pl = sub.add_parser("plot", help="redraw the figures of a saved run")
+    pl.add_argument("run", help="run folder")
+    pl.set_defaults(func=cmd_plot)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    from .config import ConfigError
+    from .record import RunError
+
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except (ConfigError, RunError) as exc:
+        print(f"snn-rat: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
