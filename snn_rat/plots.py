@@ -133,6 +133,8 @@ def plot_vibration(run: Run, ax=None):
     ax.set_xlabel("time (s)")
     ax.set_ylabel("vibration (m/s$^2$)")
     ax.set_yscale("symlog", linthresh=1.0)
+    peak = float(np.max(d["imu_vibration"])) if len(d["imu_vibration"]) else 0.0
+    ax.set_ylim(0.0, max(2 * VIBRATION_THRESHOLD, 1.6 * peak))
     ax.set_title("Acceleration collected by the robot: bumper crossings exceed the threshold")
     ax.legend(loc="upper right", fontsize=8, ncol=2)
     return ax
