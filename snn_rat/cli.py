@@ -1,4 +1,4 @@
-"""Command line: ``snn-rat world | plot``.
+"""Command line: ``snn-rat run | world | plot``.
 
 Arguments, output folders and progress only; the work is done by library functions.
 """
@@ -60,20 +60,49 @@ def cmd_world(args) -> int:
 
 def cmd_plot(args) -> int:
     from . import record
-    from .plots import save_world_figures
+    from .plots import save_figures
 
     run = record.load_run(args.run)
-    if run.kind == "world_demo":
-        for f in save_world_figures(run):
-            print(f"figure {f}")
-        return 0
-    print(f"{args.run}: no figures defined for runs of kind {run.kind!r}", file=sys.stderr)
-    return 2
+    try:
+        paths = save_figures(run)
+    except ValueError as exc:
+        print(f"snn-rat plot: {exc}", file=sys.stderr)
+        return 2
+    for f in paths:
+        print(f"figure {f}")
+    return 0
+
+
+def cmd_run(args) -> int:
+    from .experiment import load_experiment, run_experiment
+
+    overrides = tuple(args.set or ())
+    cfg, path, _ = load_experiment(args.experiment, overrides)  # fail before creating a folder
+    print(f"snn-rat run: {path} (seed {cfg.seed if args.seed is None else args.seed})")
+    try:
+        run = run_experiment(args.experiment, out=args.out, seed=args.seed, overrides=overrides)
+    except KeyboardInterrupt:
+        return 130
+    print(f"  run folder {run.path}")
+    for f in sorted((run.path / "figures").glob("*.png")):
+        print(f"  figure {f}")
+    return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="snn-rat", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", required=True)
+
+    from .experiment import DEFAULT_EXPERIMENT
+
+    r = sub.add_parser("run", help="run an experiment file into a run folder, with its figures")
+    r.add_argument("experiment", nargs="?", default=DEFAULT_EXPERIMENT,
+                   help=f"experiment file, or a name in experiments/ (default: {DEFAULT_EXPERIMENT})")
+    r.add_argument("--out", help="run folder to create (default: runs/NAME-DATE-TIME)")
+    r.add_argument("--seed", type=int, help="replaces the experiment file's seed")
+    r.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="override a key of the experiment file, e.g. walk.duration_s=60 (repeatable)")
+    r.set_defaults(func=cmd_run)
 
     w = sub.add_parser("world", help="drive a scripted path through an arena and plot every sensor")
     w.add_argument("arena", nargs="?", default="open_field",

@@ -33,7 +33,7 @@ HOMES = {
     "pybullet": ("world/",),
     "pybullet_utils": ("world/",),
     "cv2": ("world/color.py",),
-    "matplotlib": ("plots.py",),
+    "matplotlib": ("plots/",),
     "nir": ("circuit/nir",),
     "torch": (),
 }

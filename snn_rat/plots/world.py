@@ -17,9 +17,9 @@ import numpy as np  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.patches import Polygon  # noqa: E402
 
-from .config import build  # noqa: E402
-from .record import Run  # noqa: E402
-from .world.spec import COLORS_RGBA, ArenaSpec  # noqa: E402
+from ..config import build  # noqa: E402
+from ..record import Run  # noqa: E402
+from ..world.spec import COLORS_RGBA, ArenaSpec  # noqa: E402
 
 VIBRATION_THRESHOLD = 5.0  # m/s^2, the paper's threshold
 
