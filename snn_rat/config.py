@@ -204,7 +204,8 @@ def apply_overrides(raw: dict, overrides: Iterable[str], namespace: str, source:
 
     Values are parsed as TOML (``1.5``, ``true``, ``[1, 2]``, ``"red"``); a bare word is a
     string.  Returns a new dict; ``raw`` is left untouched.  Overrides for other
-    namespaces are ignored here (they belong to another file).
+    namespaces are ignored here (they belong to another file).  With ``namespace=""``
+    every key addresses ``raw`` from its top level.
     """
     import copy
 
@@ -215,8 +216,11 @@ def apply_overrides(raw: dict, overrides: Iterable[str], namespace: str, source:
         key, text = item.split("=", 1)
         key = key.strip()
         parts = _parse_key(key, f"--set {item}")
-        if parts[0] != namespace:
-            continue
+        if namespace:
+            if parts[0] != namespace:
+                continue
+        else:
+            parts = [None, *parts]  # a placeholder for the namespace level
         where = f"{source} (with --set {item})"
         node: Any = out
         for depth, part in enumerate(parts[1:-1], start=1):

@@ -58,15 +58,14 @@ def load_experiment(name: str | Path, overrides: tuple[str, ...] = ()):
                               f"addresses a {head} file, which a {kind_name!r} experiment does not use")
     own = [o for o in overrides if o.split("=", 1)[0].strip().split(".")[0].split("[")[0] not in OTHER_FILES]
     raw = _apply_root_overrides(raw, own, str(path))
-    cfg = build(kind.load(kind.config), raw, f"{path}" + (" (with --set)" if own else ""))
+    source = f"{path} (with --set {' --set '.join(own)})" if own else str(path)
+    cfg = build(kind.load(kind.config), raw, source)
     return cfg, path, kind
 
 
 def _apply_root_overrides(raw: dict, overrides: list[str], source: str) -> dict:
     """Apply overrides addressed to the experiment file's own top-level keys."""
-    wrapped = apply_overrides({"experiment": raw}, [f"experiment.{o}" for o in overrides],
-                              "experiment", source)
-    return wrapped["experiment"]
+    return apply_overrides(raw, overrides, "", source)
 
 
 def default_out(name: str) -> Path:

@@ -54,12 +54,17 @@ def gaussian_kernel(sigma_bins: float) -> np.ndarray:
 
 
 def smooth(a: np.ndarray, sigma_bins: float) -> np.ndarray:
-    """Separable Gaussian filter with zero padding (``sigma_bins`` in bins)."""
+    """Separable Gaussian filter with zero padding (``sigma_bins`` in bins); same shape as ``a``."""
     if sigma_bins <= 0:
         return a.astype(float)
     k = gaussian_kernel(sigma_bins)
-    out = np.apply_along_axis(lambda v: np.convolve(v, k, mode="same"), 0, a.astype(float))
-    return np.apply_along_axis(lambda v: np.convolve(v, k, mode="same"), 1, out)
+    h = len(k) // 2
+
+    def conv(v):
+        return np.convolve(v, k, mode="full")[h:h + len(v)]
+
+    out = np.apply_along_axis(conv, 0, a.astype(float))
+    return np.apply_along_axis(conv, 1, out)
 
 
 def rate_map(xy, dt_s: float, edges, *, rate=None, spikes_xy=None, sigma_bins: float = 0.0,
