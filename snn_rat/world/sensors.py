@@ -7,6 +7,7 @@ measured in it, counter-clockwise from x, in radians.
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -49,9 +50,14 @@ class Lidar:
     ``N(0, noise_std_m^2)``.
     """
 
-    def __init__(self, spec: LidarSpec, rng: np.random.Generator):
+    def __init__(self, spec: LidarSpec, rng: np.random.Generator, cast_m: float | None = None):
         self.spec = spec
         self.rng = rng
+        # Rays are cast only as far as anything can be hit (the World passes the arena's
+        # diameter plus a margin); a hit farther than that cannot exist, so the ranges
+        # are the same as with 8 m rays, at half the cost.
+        self.cast_m = min(spec.range_max_m, cast_m) if cast_m else spec.range_max_m
+        self.threads = min(2, os.cpu_count() or 1)  # each ray is independent: same result
         half = math.radians(spec.fov_deg) / 2
         if spec.fov_deg >= 360:
             self.angles = -math.pi + np.arange(spec.n_rays) * 2 * math.pi / spec.n_rays
@@ -64,11 +70,11 @@ class Lidar:
         pos, rot = link_pose(client, robot.body, robot.link(self.spec.link))
         dirs = self._local_dirs @ rot.T
         starts = np.broadcast_to(pos, dirs.shape)
-        ends = pos + dirs * self.spec.range_max_m
-        hits = client.rayTestBatch(starts.tolist(), ends.tolist(), numThreads=1)
+        ends = pos + dirs * self.cast_m
+        hits = client.rayTestBatch(starts.tolist(), ends.tolist(), numThreads=self.threads)
         frac = np.fromiter((h[2] if h[0] >= 0 else np.inf for h in hits), dtype=float,
                            count=len(hits))
-        ranges = frac * self.spec.range_max_m
+        ranges = frac * self.cast_m
         if self.spec.noise_std_m > 0:
             ranges = ranges + self.rng.normal(0.0, self.spec.noise_std_m, ranges.shape)
         ranges[(ranges < self.spec.range_min_m) | (ranges > self.spec.range_max_m)] = np.inf
@@ -152,34 +158,50 @@ class Imu:
         self.rng = rng
         self.step_s = step_s
         self.g_vec = np.array([0.0, 0.0, -gravity])
+        self._g = float(gravity)
         self.steps_per_sample = int(round(spec.period_s / step_s))
         self.reset_state(None, None)
 
     def reset_state(self, v0, w0) -> None:
-        self._v_prev = None if v0 is None else np.asarray(v0, dtype=float)
-        self._acc_sum = np.zeros(3)
-        self._gyro_sum = np.zeros(3)
+        self._v_prev = None if v0 is None else tuple(float(x) for x in v0)
+        self._acc_sum = [0.0, 0.0, 0.0]
+        self._gyro_sum = [0.0, 0.0, 0.0]
         self._n = 0
         self._samples: list[tuple[float, np.ndarray, np.ndarray]] = []
 
     def after_step(self, client, robot: RobotBody, t: float) -> None:
-        """Call once after every physics step; ``t`` is the time at the end of the step."""
+        """Call once after every physics step; ``t`` is the time at the end of the step.
+
+        Plain float arithmetic: this runs 200 times per simulated second.
+        """
         state = client.getLinkState(robot.body, robot.link(self.spec.link),
                                     computeLinkVelocity=1, computeForwardKinematics=1)
-        v = np.array(state[6], dtype=float)
-        w = np.array(state[7], dtype=float)
-        rot = np.array(client.getMatrixFromQuaternion(state[5]), dtype=float).reshape(3, 3)
-        a = np.zeros(3) if self._v_prev is None else (v - self._v_prev) / self.step_s
-        self._v_prev = v
-        self._acc_sum += rot.T @ (a - self.g_vec)
-        self._gyro_sum += rot.T @ w
+        vx, vy, vz = state[6]
+        wx, wy, wz = state[7]
+        m = client.getMatrixFromQuaternion(state[5])  # row-major R (link -> world)
+        if self._v_prev is None:
+            fx, fy, fz = 0.0, 0.0, self._g
+        else:
+            px, py, pz = self._v_prev
+            inv = 1.0 / self.step_s
+            fx, fy, fz = (vx - px) * inv, (vy - py) * inv, (vz - pz) * inv + self._g
+        self._v_prev = (vx, vy, vz)
+        a, g = self._acc_sum, self._gyro_sum
+        # R^T f and R^T w: column i of R dotted with the vector
+        a[0] += m[0] * fx + m[3] * fy + m[6] * fz
+        a[1] += m[1] * fx + m[4] * fy + m[7] * fz
+        a[2] += m[2] * fx + m[5] * fy + m[8] * fz
+        g[0] += m[0] * wx + m[3] * wy + m[6] * wz
+        g[1] += m[1] * wx + m[4] * wy + m[7] * wz
+        g[2] += m[2] * wx + m[5] * wy + m[8] * wz
         self._n += 1
         if self._n == self.steps_per_sample:
-            acc = self._acc_sum / self._n + self.rng.normal(0.0, self.spec.accel_noise_std_m_s2, 3)
-            gyro = self._gyro_sum / self._n + self.rng.normal(0.0, self.spec.gyro_noise_std_rad_s, 3)
+            n = self._n
+            acc = np.array(a) / n + self.rng.normal(0.0, self.spec.accel_noise_std_m_s2, 3)
+            gyro = np.array(g) / n + self.rng.normal(0.0, self.spec.gyro_noise_std_rad_s, 3)
             self._samples.append((t, acc, gyro))
-            self._acc_sum = np.zeros(3)
-            self._gyro_sum = np.zeros(3)
+            self._acc_sum = [0.0, 0.0, 0.0]
+            self._gyro_sum = [0.0, 0.0, 0.0]
             self._n = 0
 
     def take(self, g: float) -> ImuReading:

@@ -121,7 +121,8 @@ class World:
         self._cmd = np.zeros(2)  # wheel surface speeds actually applied (after the ramp)
         self._target = np.zeros(2)
 
-        self.lidar = Lidar(spec.lidar, seeding.rng(seed, "lidar"))
+        reach = 2 * self.arena.radius_m + 2 * self.arena.wall_thickness_m + 0.5
+        self.lidar = Lidar(spec.lidar, seeding.rng(seed, "lidar"), cast_m=reach)
         self.camera = Camera(spec.camera, seeding.rng(seed, "camera"), self.colors)
         self.imu = Imu(spec.imu, seeding.rng(seed, "imu"), spec.physics.step_s, spec.physics.gravity_m_s2)
         self.odometry = Odometry(spec.odometry, spec, seeding.rng(seed, "odometry"))
@@ -169,17 +170,21 @@ class World:
         dv = spec.max_wheel_accel_m_s2 * spec.physics.step_s
         wall = bumper = False
         body = self.robot.body
+        # bound once: pybullet_utils builds a new partial on every attribute access
+        set_motors, step_sim = c.setJointMotorControlArray, c.stepSimulation
+        contacts, imu_after, odo_update = c.getContactPoints, self.imu.after_step, self.odometry.update
+        joints, mode = list(self._wheels), pb.VELOCITY_CONTROL
+        forces = [spec.max_wheel_torque_nm] * 2
+        inv_r = 1.0 / spec.wheel_radius_m
         for k in range(self.steps_per_tick):
             self._cmd = self._cmd + np.clip(self._target - self._cmd, -dv, dv)
-            for joint, v in zip(self._wheels, self._cmd):
-                c.setJointMotorControl2(body, joint, pb.VELOCITY_CONTROL,
-                                        targetVelocity=float(v) / spec.wheel_radius_m,
-                                        force=spec.max_wheel_torque_nm)
-            c.stepSimulation()
+            set_motors(body, joints, mode, targetVelocities=[float(self._cmd[0]) * inv_r,
+                                                             float(self._cmd[1]) * inv_r], forces=forces)
+            step_sim()
             t_step = (self.tick * self.steps_per_tick + k + 1) * spec.physics.step_s
-            self.imu.after_step(c, self.robot, t_step)
-            self.odometry.update(*self._wheel_angles())
-            for contact in c.getContactPoints(bodyA=body):
+            imu_after(c, self.robot, t_step)
+            odo_update(*self._wheel_angles())
+            for contact in contacts(bodyA=body):
                 other = contact[2]
                 wall = wall or other in self._wall_ids
                 bumper = bumper or other in self._bumper_ids
