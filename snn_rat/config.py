@@ -107,6 +107,11 @@ def _coerce(value: Any, tp: Any, source: str, key: str) -> Any:
         if not isinstance(value, dict):
             raise ConfigError(source, key, f"must be a table (got {value!r})")
         return build(tp, value, source, key)
+    if origin is dict:
+        if not isinstance(value, dict):
+            raise ConfigError(source, key, f"must be a table (got {value!r})")
+        _, item_tp = args
+        return {k: _coerce(v, item_tp, source, f"{key}.{k}") for k, v in value.items()}
     if origin in (tuple, list):
         if not isinstance(value, (list, tuple)):
             raise ConfigError(source, key, f"must be an array (got {value!r})")
@@ -171,6 +176,8 @@ def to_dict(obj: Any) -> Any:
     """A dataclass config as plain TOML/JSON-compatible data (tuples become lists)."""
     if dataclasses.is_dataclass(obj):
         return {f.name: to_dict(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
+    if isinstance(obj, dict):
+        return {k: to_dict(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
         return [to_dict(v) for v in obj]
     return obj

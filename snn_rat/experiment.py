@@ -21,7 +21,7 @@ from .config import ConfigError, apply_overrides, build, load_toml, to_dict
 from .resources import resolve
 
 OTHER_FILES = ("arena", "robot", "circuit")
-DEFAULT_EXPERIMENT = "grid_cell_fields"
+DEFAULT_EXPERIMENT = "associative_learning"
 
 
 @dataclass(frozen=True)
@@ -31,6 +31,7 @@ class Kind:
     config: str
     runner: str
     uses: tuple[str, ...] = ()  # which of OTHER_FILES its overrides may address
+    check: str | None = None    # loads the files it names, so that bad values fail early
 
     def load(self, what: str) -> Callable:
         mod, _, name = what.partition(":")
@@ -39,6 +40,8 @@ class Kind:
 
 KINDS = {
     "grid_cell_fields": Kind("grid_fields:GridFieldsExperiment", "grid_fields:run"),
+    "associative_learning": Kind("associative:AssociativeExperiment", "associative:run",
+                                 uses=("arena", "robot", "circuit"), check="associative:resolve_files"),
 }
 
 
@@ -52,15 +55,21 @@ def load_experiment(name: str | Path, overrides: tuple[str, ...] = ()):
         raise ConfigError(str(path), "kind", f"must be one of {sorted(KINDS)} (got {kind_name!r})")
     kind = KINDS[kind_name]
     for item in overrides:
-        head = item.split("=", 1)[0].strip().split(".")[0].split("[")[0]
+        head = _head(item)
         if head in OTHER_FILES and head not in kind.uses:
             raise ConfigError(f"--set {item}", item.split("=", 1)[0],
                               f"addresses a {head} file, which a {kind_name!r} experiment does not use")
-    own = [o for o in overrides if o.split("=", 1)[0].strip().split(".")[0].split("[")[0] not in OTHER_FILES]
+    own = [o for o in overrides if _head(o) not in OTHER_FILES]
     raw = _apply_root_overrides(raw, own, str(path))
     source = f"{path} (with --set {' --set '.join(own)})" if own else str(path)
     cfg = build(kind.load(kind.config), raw, source)
+    if kind.check:
+        kind.load(kind.check)(cfg, tuple(o for o in overrides if _head(o) in OTHER_FILES))
     return cfg, path, kind
+
+
+def _head(item: str) -> str:
+    return item.split("=", 1)[0].strip().split(".")[0].split("[")[0]
 
 
 def _apply_root_overrides(raw: dict, overrides: list[str], source: str) -> dict:
@@ -81,13 +90,14 @@ def run_experiment(name: str | Path = DEFAULT_EXPERIMENT, out: str | Path | None
     folder must not exist or be empty (nothing saved is ever overwritten).
     """
     cfg, path, kind = load_experiment(name, tuple(overrides))
+    others = tuple(o for o in overrides if _head(o) in OTHER_FILES)
     seed = cfg.seed if seed is None else seed
     out = Path(out) if out is not None else default_out(cfg.name)
     config = {"experiment": to_dict(cfg), "source": str(path), "seed": seed,
               "overrides": list(overrides)}
     run_dir = record.create_run_dir(out, cfg.kind, seed, config)
     try:
-        kind.load(kind.runner)(cfg, seed, run_dir, progress=progress)
+        kind.load(kind.runner)(cfg, seed, run_dir, progress=progress, overrides=others)
     except KeyboardInterrupt:
         record.mark(run_dir, "interrupted")
         print(f"interrupted; {run_dir} is marked incomplete", file=sys.stderr)

@@ -244,7 +244,7 @@ def compute(exp: GridFieldsExperiment, seed: int) -> tuple[dict[str, np.ndarray]
     return arrays, summary
 
 
-def run(exp: GridFieldsExperiment, seed: int, run_dir, progress=None) -> None:
+def run(exp: GridFieldsExperiment, seed: int, run_dir, progress=None, overrides=()) -> None:
     """Compute the figure's data and save it into ``run_dir`` (``grid_fields.npz``, ``summary.json``)."""
     from . import record
 

@@ -104,6 +104,11 @@ def _read_json(path: Path) -> Any:
         raise RunError(f"{path}: corrupt JSON ({exc})") from None
 
 
+def read_json(path: str | Path) -> Any:
+    """Read a JSON file of a run folder; a missing or corrupt file raises :class:`RunError`."""
+    return _read_json(Path(path))
+
+
 @dataclass
 class Run:
     """A saved run, as loaded by :func:`load_run`."""
@@ -113,6 +118,7 @@ class Run:
     config: dict
     summary: dict
     arrays: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
+    events: list = field(default_factory=list)
 
     @property
     def kind(self) -> str:
@@ -121,6 +127,22 @@ class Run:
     @property
     def complete(self) -> bool:
         return self.info.get("status") == "complete"
+
+    @property
+    def phases(self) -> list[str]:
+        """Names of the closed-loop phases saved in this run, in the order they ran."""
+        order = list(self.config.get("experiment", {}).get("phases", {}))
+        saved = [k[len("phase_"):] for k in self.arrays if k.startswith("phase_")]
+        return [p for p in order if p in saved] + [p for p in saved if p not in order]
+
+    def phase(self, name: str) -> dict[str, np.ndarray]:
+        return self[f"phase_{name}"]
+
+    def spikes(self, phase: str) -> dict[str, np.ndarray]:
+        """Spike times (s from the phase start) of every neuron of a phase, by name."""
+        d = self.phase(phase)
+        names = [str(n) for n in d["neuron_names"]]
+        return {n: d["spike_t"][d["spike_i"] == k] for k, n in enumerate(names)}
 
     def __getitem__(self, name: str) -> dict[str, np.ndarray]:
         try:
@@ -146,4 +168,5 @@ def load_run(folder: str | Path) -> Run:
                 arrays[npz.stem] = {k: data[k] for k in data.files}
         except Exception as exc:  # zipfile.BadZipFile, ValueError, OSError, EOFError
             raise RunError(f"{npz}: corrupt array file ({type(exc).__name__}: {exc})") from None
-    return Run(path=folder, info=info, config=config, summary=summary, arrays=arrays)
+    events = _read_json(folder / "events.json") if (folder / "events.json").exists() else []
+    return Run(path=folder, info=info, config=config, summary=summary, arrays=arrays, events=events)

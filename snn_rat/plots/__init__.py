@@ -19,6 +19,9 @@ FIGURES = {"world_demo": save_world_figures, "grid_cell_fields": save_grid_figur
 
 def save_figures(run):
     """Draw every figure of ``run`` (dispatching on its kind); returns the file paths."""
+    if run.kind == "associative_learning" and "associative_learning" not in FIGURES:
+        from .closed_loop import save_loop_figures
+        FIGURES["associative_learning"] = save_loop_figures
     try:
         fn = FIGURES[run.kind]
     except KeyError:

@@ -63,24 +63,47 @@ def build_arena(client, arena: ArenaSpec, bumpers: bool) -> ArenaBodies:
     half_len = (arena.radius_m + t) * math.tan(math.pi / n)  # outer faces meet: no gaps
     extents = [t / 2, half_len, h / 2]
     wall_col = client.createCollisionShape(pb.GEOM_BOX, halfExtents=extents)
-    vis_by_color: dict[str, int] = {}
+    # The boxes collide (physics, LiDAR) but are drawn transparent; what the camera sees is
+    # one mesh per colour of the wall's inner faces: 2 triangles a segment instead of 12,
+    # which halves the cost of a camera frame.
+    hidden = client.createVisualShape(pb.GEOM_BOX, halfExtents=extents, rgbaColor=[1, 1, 1, 0])
     colors = arena.segment_colors()
     walls = []
-    for k, color in enumerate(colors):
-        if color not in vis_by_color:
-            vis_by_color[color] = client.createVisualShape(
-                pb.GEOM_BOX, halfExtents=extents, rgbaColor=COLORS_RGBA[color])
+    for k in range(n):
         beta = (k + 0.5) * 2 * math.pi / n
         r = arena.radius_m + t / 2
         body = client.createMultiBody(
-            0, wall_col, vis_by_color[color],
+            0, wall_col, hidden,
             basePosition=[r * math.cos(beta), r * math.sin(beta), h / 2],
             baseOrientation=client.getQuaternionFromEuler([0, 0, beta]))
         walls.append(body)
+    for color in dict.fromkeys(colors):
+        verts, tris, normals = wall_mesh(arena, [k for k, c in enumerate(colors) if c == color])
+        vis = client.createVisualShape(pb.GEOM_MESH, vertices=verts, indices=tris, normals=normals,
+                                       rgbaColor=COLORS_RGBA[color])
+        client.createMultiBody(0, -1, vis)
     bodies = ArenaBodies(floor=floor, walls=walls, wall_colors=colors)
     if bumpers:
         bodies.bumpers = add_bumpers(client, arena)
     return bodies
+
+
+def wall_mesh(arena: ArenaSpec, segments: list[int]):
+    """Inner faces of the given wall segments: vertices, triangle indices (facing the
+    centre) and inward normals."""
+    n = arena.segments
+    rho = arena.radius_m / math.cos(math.pi / n)  # polygon corner radius for apothem radius_m
+    h = arena.wall_height_m
+    verts, tris, normals = [], [], []
+    for k in segments:
+        a0, a1 = k * 2 * math.pi / n, (k + 1) * 2 * math.pi / n
+        mid = (a0 + a1) / 2
+        base = len(verts)
+        for a, z in ((a0, 0.0), (a1, 0.0), (a1, h), (a0, h)):
+            verts.append((rho * math.cos(a), rho * math.sin(a), z))
+            normals.append((-math.cos(mid), -math.sin(mid), 0.0))
+        tris += [base, base + 2, base + 1, base, base + 3, base + 2]
+    return verts, tris, normals
 
 
 def bumper_mesh(width: float, top_width: float, length: float, height: float):

@@ -57,7 +57,9 @@ class Lidar:
         # diameter plus a margin); a hit farther than that cannot exist, so the ranges
         # are the same as with 8 m rays, at half the cost.
         self.cast_m = min(spec.range_max_m, cast_m) if cast_m else spec.range_max_m
-        self.threads = min(2, os.cpu_count() or 1)  # each ray is independent: same result
+        # each ray is independent, so the result does not depend on the thread count; one
+        # thread by default, since the closed loop keeps the other core busy with neurons
+        self.threads = 1
         half = math.radians(spec.fov_deg) / 2
         if spec.fov_deg >= 360:
             self.angles = -math.pi + np.arange(spec.n_rays) * 2 * math.pi / spec.n_rays
@@ -241,7 +243,8 @@ def wrap_angle(a: float) -> float:
 class Odometry:
     """Dead reckoning from wheel encoders (see :class:`~snn_rat.world.spec.OdometrySpec`).
 
-    Per physics step, wheel travel ``d = dticks * (2 pi / ticks_per_rev) * r_believed *
+    Once per control tick (the encoders are read at the control rate, as a robot's
+    odometry node does), wheel travel ``d = dticks * (2 pi / ticks_per_rev) * r_believed *
     (1 + slip)``, ``slip ~ N(0, slip_std^2)``; then with ``d = (d_l + d_r) / 2`` and
     ``dtheta = (d_r - d_l) / b``, the pose moves by the midpoint rule
     ``x += d cos(theta + dtheta / 2)``, ``y += d sin(theta + dtheta / 2)``,

@@ -108,6 +108,30 @@ class BumperField:
 
 
 @dataclass(frozen=True)
+class RedZone:
+    """The area where the bumpers of field ``bumper_field`` lie, grown by ``margin_m``.
+
+    Entries into it are what an experiment counts, also in phases that remove the bars.
+    """
+
+    bumper_field: int = 0
+    margin_m: float = 0.12  # about the robot's half-length: touching a bar counts as entering
+
+    def validate(self, check: Check) -> None:
+        check.non_negative(self, "margin_m", "bumper_field")
+
+
+def zone_frame(bf: BumperField, margin_m: float) -> tuple[float, float, float, float, float]:
+    """Centre ``(x, y)``, yaw and half-extents (along the travel, across it) of a zone."""
+    bars = bf.bars()
+    cx = sum(b[0] for b in bars) / len(bars)
+    cy = sum(b[1] for b in bars) / len(bars)
+    half_along = (bf.count - 1) * bf.spacing_m / 2 + bf.width_m / 2 + margin_m
+    half_across = bf.length_m / 2 + margin_m
+    return cx, cy, bars[0][2], half_along, half_across
+
+
+@dataclass(frozen=True)
 class Start:
     """The robot's start pose (the paper starts it at the centre)."""
 
@@ -132,9 +156,14 @@ class ArenaSpec:
     bumpers_enabled: bool = True
     bumpers: tuple[BumperField, ...] = (BumperField(),)
     start: Start = field(default_factory=Start)
+    red_zone: RedZone | None = field(default_factory=RedZone)
 
     def validate(self, check: Check) -> None:
         check.positive(self, "radius_m", "wall_thickness_m", "floor_friction")
+        if self.red_zone is not None:
+            check.that(self.red_zone.bumper_field < len(self.bumpers), "red_zone.bumper_field",
+                       f"names bumper field {self.red_zone.bumper_field}, but the arena has "
+                       f"{len(self.bumpers)}")
         check.that(self.wall_height_m >= 0.3, "wall_height_m",
                    f"must be >= 0.3 m so the LiDAR sees the wall (got {self.wall_height_m!r})")
         check.that(self.segments >= 48, "segments",
@@ -151,6 +180,23 @@ class ArenaSpec:
         check.that(r0 < self.radius_m - 0.15, "start",
                    f"must leave room for the robot inside the wall (start is {r0:.2f} m from the "
                    f"centre, radius_m is {self.radius_m})")
+
+    def zone_polygon(self) -> list[tuple[float, float]]:
+        """Corners of the red zone (empty if the arena defines none)."""
+        if self.red_zone is None:
+            return []
+        cx, cy, yaw, a, b = zone_frame(self.bumpers[self.red_zone.bumper_field], self.red_zone.margin_m)
+        c, s = math.cos(yaw), math.sin(yaw)
+        return [(cx + c * u - s * v, cy + s * u + c * v) for u, v in ((-a, -b), (a, -b), (a, b), (-a, b))]
+
+    def in_zone(self, x: float, y: float) -> bool:
+        """Whether the point ``(x, y)`` lies in the red zone."""
+        if self.red_zone is None:
+            return False
+        cx, cy, yaw, a, b = zone_frame(self.bumpers[self.red_zone.bumper_field], self.red_zone.margin_m)
+        c, s = math.cos(yaw), math.sin(yaw)
+        dx, dy = x - cx, y - cy
+        return abs(c * dx + s * dy) <= a and abs(-s * dx + c * dy) <= b
 
     def segment_colors(self) -> list[str]:
         """Colour name of each wall segment; segment k spans bearings [k, k+1] * 360/segments."""

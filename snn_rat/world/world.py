@@ -172,22 +172,25 @@ class World:
         body = self.robot.body
         # bound once: pybullet_utils builds a new partial on every attribute access
         set_motors, step_sim = c.setJointMotorControlArray, c.stepSimulation
-        contacts, imu_after, odo_update = c.getContactPoints, self.imu.after_step, self.odometry.update
+        contacts, imu_after = c.getContactPoints, self.imu.after_step
         joints, mode = list(self._wheels), pb.VELOCITY_CONTROL
         forces = [spec.max_wheel_torque_nm] * 2
         inv_r = 1.0 / spec.wheel_radius_m
+        cl, cr = float(self._cmd[0]), float(self._cmd[1])
+        tl, tr = float(self._target[0]), float(self._target[1])
         for k in range(self.steps_per_tick):
-            self._cmd = self._cmd + np.clip(self._target - self._cmd, -dv, dv)
-            set_motors(body, joints, mode, targetVelocities=[float(self._cmd[0]) * inv_r,
-                                                             float(self._cmd[1]) * inv_r], forces=forces)
+            cl += min(dv, max(-dv, tl - cl))  # the motor controller's acceleration ramp
+            cr += min(dv, max(-dv, tr - cr))
+            set_motors(body, joints, mode, targetVelocities=[cl * inv_r, cr * inv_r], forces=forces)
             step_sim()
             t_step = (self.tick * self.steps_per_tick + k + 1) * spec.physics.step_s
             imu_after(c, self.robot, t_step)
-            odo_update(*self._wheel_angles())
             for contact in contacts(bodyA=body):
                 other = contact[2]
                 wall = wall or other in self._wall_ids
                 bumper = bumper or other in self._bumper_ids
+        self._cmd = np.array([cl, cr])
+        self.odometry.update(*self._wheel_angles())  # encoders read at the control rate
         self.tick += 1
         self._last = self._observe(lidar=self.tick % self.lidar_every == 0,
                                    camera=self.tick % self.camera_every == 0,

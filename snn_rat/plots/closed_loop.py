@@ -1,0 +1,222 @@
+"""Figures of a closed-loop run (``associative_learning`` kind), from saved data only."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.patches import Polygon
+
+from ..config import build
+from ..record import Run
+from ..world.spec import ArenaSpec
+from .world import draw_arena
+
+CAUSE_STYLE = {"vibration": dict(marker="^", color="darkorange", label="avoidance: vibration"),
+               "color": dict(marker="o", color="red", label="avoidance: colour"),
+               "other": dict(marker="x", color="0.3", label="avoidance: other")}
+VIBRATION_THRESHOLD = 5.0
+
+
+def _arena(run: Run) -> ArenaSpec:
+    return build(ArenaSpec, run.config["arena"], str(run.path / "config.json"), "arena")
+
+
+def _phase_cfg(run: Run, name: str) -> dict:
+    return run.config.get("experiment", {}).get("phases", {}).get(name, {})
+
+
+def _zone(ax, arena: ArenaSpec) -> None:
+    poly = arena.zone_polygon()
+    if poly:
+        ax.add_patch(Polygon(poly, closed=True, fill=False, ls="--", lw=1.0, ec="darkred",
+                             label="red zone (bumper area)"))
+
+
+def plot_trajectory(run: Run, phase: str, ax=None, title: str | None = None):
+    """One phase's path over the arena, avoidance onsets marked by cause."""
+    ax = ax or plt.subplots(figsize=(5, 5))[1]
+    arena = _arena(run)
+    d = run.phase(phase)
+    draw_arena(ax, arena, bumpers=bool(_phase_cfg(run, phase).get("bumpers", True)))
+    _zone(ax, arena)
+    ax.plot(d["tick_x"], d["tick_y"], color="k", lw=0.7, label="path (true)")
+    for cause, style in CAUSE_STYLE.items():
+        ev = [e for e in run.events if e["phase"] == phase and e["cause"] == cause]
+        if ev:
+            ax.scatter([e["x"] for e in ev], [e["y"] for e in ev], s=40, zorder=5, edgecolors="k",
+                       linewidths=0.5, marker=style["marker"], color=style["color"],
+                       label=f"{style['label']} ({len(ev)})")
+    s = run.summary.get("phases", {}).get(phase, {})
+    ax.set_title(title or f"{phase}: {s.get('red_zone_entries', '?')} red-zone entries, "
+                 f"{s.get('bumper_contacts', '?')} bumper contacts", fontsize=9)
+    ax.legend(loc="lower left", fontsize=6.5, framealpha=0.85)
+    return ax
+
+
+def plot_trajectories(run: Run, fig=None):
+    phases = run.phases
+    fig = fig or plt.figure(figsize=(5 * len(phases), 5.2))
+    axs = np.atleast_1d(fig.subplots(1, len(phases)))
+    for ax, ph in zip(axs, phases):
+        plot_trajectory(run, ph, ax)
+    fig.suptitle("Trajectory per phase (each starts at the centre)")
+    fig.tight_layout()
+    return fig
+
+
+def _window(run: Run, phase: str, length_s: float = 30.0) -> tuple[float, float]:
+    d = run.phase(phase)
+    t = d["tick_t"]
+    bumps = np.flatnonzero(d["tick_bumper_contact"] > 0)
+    dur = float(t[-1]) if len(t) else 0.0
+    start = max(0.0, float(t[bumps[0]]) - 8.0) if bumps.size else 0.0
+    return start, min(dur, start + length_s)
+
+
+def plot_raster(run: Run, phase: str | None = None, fig=None, window: tuple[float, float] | None = None):
+    """Spike raster of every neuron by name, with the vibration and red-fraction traces
+    under it on the same time axis."""
+    phase = phase or run.phases[0]
+    d = run.phase(phase)
+    names = [str(n) for n in d["neuron_names"]]
+    lo, hi = window or _window(run, phase)
+    fig = fig or plt.figure(figsize=(12, 7))
+    ax, av, ac = fig.subplots(3, 1, sharex=True, gridspec_kw={"height_ratios": [3, 1, 1]})
+    sel = (d["spike_t"] >= lo) & (d["spike_t"] <= hi)
+    ax.scatter(d["spike_t"][sel], d["spike_i"][sel], marker="|", s=40, lw=0.9,
+               c=[_neuron_color(names[i]) for i in d["spike_i"][sel]])
+    ax.set_yticks(range(len(names)))
+    ax.set_yticklabels(names)
+    ax.set_ylim(-0.7, len(names) - 0.3)
+    ax.invert_yaxis()
+    for e in run.events:
+        if e["phase"] == phase and lo <= e["t"] <= hi:
+            ax.axvline(e["t"], color=CAUSE_STYLE[e["cause"]]["color"], lw=0.8, alpha=0.6)
+    ax.set_title(f"{phase}: spikes of every neuron ({lo:.0f}-{hi:.0f} s); lines: avoidance onsets by cause",
+                 fontsize=9)
+    m = (d["imu_t"] >= lo) & (d["imu_t"] <= hi)
+    av.plot(d["imu_t"][m], d["imu_vibration"][m], lw=0.6, color="tab:blue")
+    av.axhline(VIBRATION_THRESHOLD, color="red", ls="--", lw=0.8)
+    av.set_ylabel("vibration\n(m/s$^2$)")
+    tk = (d["tick_t"] >= lo) & (d["tick_t"] <= hi)
+    ac.plot(d["tick_t"][tk], d["tick_red_fraction"][tk], color="red", lw=0.9)
+    fmin = run.config.get("circuit", {}).get("coding", {}).get("color_fraction_min")
+    if fmin is not None:
+        ac.axhline(fmin, color="0.4", ls="--", lw=0.8)
+    ac.set_ylabel("red\nfraction")
+    ac.set_ylim(0, 1)
+    ac.set_xlabel("time in phase (s)")
+    fig.tight_layout()
+    return fig
+
+
+def _neuron_color(name: str):
+    for prefix, c in (("grid", "tab:blue"), ("place", "tab:green"), ("vibration", "darkorange"),
+                      ("color", "red"), ("motion", "k")):
+        if name.startswith(prefix):
+            return c
+    return "0.4"
+
+
+def plot_weight(run: Run, ax=None):
+    """The colour-to-motion weight over time, bumper contacts and avoidances marked."""
+    ax = ax or plt.subplots(figsize=(11, 3.8))[1]
+    offset = 0.0
+    for ph in run.phases:
+        d = run.phase(ph)
+        t = d["tick_t"] + offset
+        ax.plot(t, d["tick_weight"], color="k", lw=1.2)
+        bumps = np.flatnonzero((d["tick_bumper_contact"] > 0) & ~np.r_[False, d["tick_bumper_contact"][:-1] > 0])
+        ax.plot(t[bumps], np.full(bumps.size, np.nanmin(d["tick_weight"]) if len(t) else 0), "|",
+                color="goldenrod", ms=14, mew=1.5, label="bumper contact" if ph == run.phases[0] else None)
+        for e in run.events:
+            if e["phase"] == ph and e["cause"] == "color":
+                ax.plot(e["t"] + offset, np.interp(e["t"], d["tick_t"], d["tick_weight"]), "o", color="red", ms=3)
+        ax.axvline(offset, color="0.6", lw=0.8)
+        ax.text(offset + 2, ax.get_ylim()[1] if False else np.nanmax(d["tick_weight"]), ph, fontsize=8,
+                va="bottom", color="0.3")
+        offset = float(t[-1]) + (d["tick_t"][1] - d["tick_t"][0] if len(t) > 1 else 0.0)
+    ax.set_xlabel("time (s), phases one after another")
+    ax.set_ylabel("weight color -> motion")
+    ax.set_title("Synaptic weight from the colour neuron to the motion neuron (Oja's rule): one step per exposure",
+                 fontsize=9)
+    ax.plot([], [], "o", color="red", ms=3, label="avoidance: colour")
+    ax.legend(fontsize=8, loc="upper left")
+    return ax
+
+
+def plot_spatial_firing(run: Run, fig=None, neurons=("grid_0", "grid_3", "place_0"), fractions=(0.25, 0.5, 1.0)):
+    """The path coloured by grid- and place-cell spikes at increasing amounts of data."""
+    xs, ys, spk = [], [], {n: ([], []) for n in neurons}
+    for ph in run.phases:
+        d = run.phase(ph)
+        t = d["tick_t"]
+        if len(t) < 2:
+            continue
+        dt = t[1] - t[0]
+        xs.append(d["tick_odom_x"])
+        ys.append(d["tick_odom_y"])
+        names = [str(n) for n in d["neuron_names"]]
+        base = sum(len(x) for x in xs[:-1])
+        for n in neurons:
+            if n in names:
+                st = d["spike_t"][d["spike_i"] == names.index(n)]
+                idx = np.minimum((st / dt).astype(int), len(t) - 1) + base
+                spk[n][0].append(idx)
+    x, y = np.concatenate(xs), np.concatenate(ys)
+    arena = _arena(run)
+    fig = fig or plt.figure(figsize=(3.6 * len(fractions), 3.6 * len(neurons)))
+    axs = np.atleast_2d(fig.subplots(len(neurons), len(fractions)))
+    for i, n in enumerate(neurons):
+        idx = np.concatenate(spk[n][0]) if spk[n][0] else np.zeros(0, dtype=int)
+        for j, f in enumerate(fractions):
+            ax = axs[i, j]
+            k = int(f * len(x))
+            draw_arena(ax, arena, bumpers=False)
+            ax.plot(x[:k], y[:k], color="0.75", lw=0.4)
+            sel = idx[idx < k]
+            ax.scatter(x[sel], y[sel], s=2, color=_neuron_color(n), zorder=3)
+            ax.set_title(f"{n}: {sel.size} spikes, {k * 0.05 / 60:.1f} min", fontsize=8)
+            ax.set_xticks([])
+            ax.set_yticks([])
+    fig.suptitle("Robot path (odometry) with grid- and place-cell spikes at increasing amounts of data")
+    fig.tight_layout()
+    return fig
+
+
+def plot_after_learning(run: Run, fig=None):
+    """The trained robot's test trajectory beside the control's (untrained weight)."""
+    fig = fig or plt.figure(figsize=(10.5, 5.3))
+    axs = fig.subplots(1, 2)
+    s = run.summary.get("phases", {})
+    for ax, ph, who in zip(axs, ("test", "control"), ("after learning", "control: untrained weight")):
+        if ph not in run.phases:
+            ax.axis("off")
+            continue
+        p = s.get(ph, {})
+        plot_trajectory(run, ph, ax, title=f"{ph} ({who}): {p.get('red_zone_entries', '?')} red-zone entries,\n"
+                        f"{p.get('avoidances', {}).get('color', '?')} colour-triggered avoidances, "
+                        f"closest to red {p.get('closest_to_red_wall_m', float('nan')):.2f} m")
+    fig.suptitle("No bumpers, no vibration input: the trained robot turns away at the sight of red")
+    fig.tight_layout()
+    return fig
+
+
+def save_loop_figures(run: Run) -> list[Path]:
+    out = run.path / "figures"
+    out.mkdir(exist_ok=True)
+    figs = {"trajectories": plot_trajectories, "raster": lambda r: plot_raster(r),
+            "weight": lambda r: plot_weight(r).figure, "spatial_firing": plot_spatial_firing}
+    if "test" in run.phases and "control" in run.phases:
+        figs["after_learning"] = plot_after_learning
+    paths = []
+    for name, fn in figs.items():
+        fig = fn(run)
+        p = out / f"{name}.png"
+        fig.savefig(p, dpi=110)
+        plt.close(fig)
+        paths.append(p)
+    return paths
