@@ -73,6 +73,46 @@ def cmd_plot(args) -> int:
     return 0
 
 
+def _summary_lines(run) -> list[str]:
+    s = run.summary
+    if run.kind != "associative_learning":
+        return []
+    out = []
+    if s.get("weight_start") is not None:
+        out.append(f"colour -> motion weight: {s['weight_start']:.3f} at the start of training, "
+                   f"{s['weight_end']:.3f} at its end")
+    for name, p in s.get("phases", {}).items():
+        a = p["avoidances"]
+        out.append(f"{name}: {a['vibration']} avoidances by vibration, {a['color']} by colour; "
+                   f"{p['red_zone_entries']} red-zone entries, {p['bumper_contacts']} bumper contacts")
+    if s.get("real_time_factor"):
+        out.append(f"{s['real_time_factor']:.1f}x real time")
+    return out
+
+
+class ProgressBar:
+    """One line on stderr: phase, simulated time, real-time factor."""
+
+    def __init__(self, width: int = 30, stream=None):
+        self.width = width
+        self.stream = stream or sys.stderr
+        self.phase = None
+
+    def __call__(self, phase: str, t_s: float, duration_s: float, wall_s: float) -> None:
+        if phase != self.phase and self.phase is not None:
+            self.stream.write("\n")
+        self.phase = phase
+        f = min(1.0, t_s / duration_s) if duration_s > 0 else 1.0
+        bar = "#" * int(round(f * self.width))
+        rtf = t_s / wall_s if wall_s > 0 else float("inf")
+        self.stream.write(f"\r  {phase:<10s} [{bar:<{self.width}s}] {t_s:6.1f}/{duration_s:.0f} s  "
+                          f"{rtf:5.1f}x real time")
+        if f >= 1.0:
+            self.stream.write("\n")
+            self.phase = None
+        self.stream.flush()
+
+
 def cmd_run(args) -> int:
     from .experiment import load_experiment, run_experiment
 
@@ -80,10 +120,14 @@ def cmd_run(args) -> int:
     cfg, path, _ = load_experiment(args.experiment, overrides)  # fail before creating a folder
     print(f"snn-rat run: {path} (seed {cfg.seed if args.seed is None else args.seed})")
     try:
-        run = run_experiment(args.experiment, out=args.out, seed=args.seed, overrides=overrides)
+        run = run_experiment(args.experiment, out=args.out, seed=args.seed, overrides=overrides,
+                             progress=None if args.quiet else ProgressBar())
     except KeyboardInterrupt:
+        print("\ninterrupted: the run folder is kept, marked incomplete", file=sys.stderr)
         return 130
     print(f"  run folder {run.path}")
+    for line in _summary_lines(run):
+        print(f"  {line}")
     for f in sorted((run.path / "figures").glob("*.png")):
         print(f"  figure {f}")
     return 0
@@ -102,6 +146,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--seed", type=int, help="replaces the experiment file's seed")
     r.add_argument("--set", action="append", metavar="KEY=VALUE",
                    help="override a key of the experiment file, e.g. walk.duration_s=60 (repeatable)")
+    r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.set_defaults(func=cmd_run)
 
     w = sub.add_parser("world", help="drive a scripted path through an arena and plot every sensor")

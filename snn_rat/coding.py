@@ -41,7 +41,11 @@ def lif_rate(drive, p: LifParams) -> np.ndarray:
 
 
 def drive_for_rate(rate_hz, p: LifParams) -> np.ndarray:
-    """The constant drive that makes a LIF neuron fire at ``rate_hz`` (0 -> drive 0)."""
+    """The constant drive that makes a LIF neuron fire at ``rate_hz`` (0 -> drive 0).
+
+    Below about ``1 / (t_ref + 36 tau_m)`` (1.4 Hz at the defaults) the drive differs from
+    the threshold by less than float64 resolves, and the neuron stays silent.
+    """
     r = np.asarray(rate_hz, dtype=float)
     out = np.zeros_like(r)
     on = r > 0

@@ -43,6 +43,9 @@ class LocalWorld:
             raise RuntimeError("result() without a started step")
         return obs
 
+    def timing(self) -> dict[str, float]:
+        return dict(self.world.timing)
+
     def close(self) -> None:
         self.world.close()
 
@@ -64,6 +67,8 @@ def _serve(conn, arena, robot, urdf, gui) -> None:
                     conn.send(("obs", world.step(msg[1], msg[2])))
                 elif op == "reset":
                     conn.send(("obs", world.reset(msg[1], bumpers=msg[2], start=msg[3])))
+                elif op == "timing":
+                    conn.send(("timing", dict(world.timing)))
                 elif op == "close":
                     break
             except Exception:
@@ -116,6 +121,13 @@ class RemoteWorld:
             raise RuntimeError("result() without a started step")
         self._pending = False
         return self._receive("obs")
+
+    def timing(self) -> dict[str, float]:
+        """Wall time the world process spent in each part (benchmarks)."""
+        if self._pending:
+            raise RuntimeError("timing() while a step is running")
+        self._conn.send(("timing",))
+        return self._receive("timing")
 
     def close(self) -> None:
         if self._proc is None:

@@ -76,6 +76,9 @@ class World:
         self.robot: RobotBody | None = None
         self.tick = 0
         self._last: Observation | None = None
+        # wall time spent in each part since the World was made (for benchmarks only;
+        # nothing simulated depends on it)
+        self.timing = {"physics": 0.0, "lidar": 0.0, "camera": 0.0, "other": 0.0}
 
     # ------------------------------------------------------------------ lifecycle
 
@@ -171,6 +174,8 @@ class World:
         wall = bumper = False
         body = self.robot.body
         # bound once: pybullet_utils builds a new partial on every attribute access
+        clock = time.perf_counter
+        c0 = clock()
         set_motors, step_sim = c.setJointMotorControlArray, c.stepSimulation
         contacts, imu_after = c.getContactPoints, self.imu.after_step
         joints, mode = list(self._wheels), pb.VELOCITY_CONTROL
@@ -192,9 +197,11 @@ class World:
         self._cmd = np.array([cl, cr])
         self.odometry.update(*self._wheel_angles())  # encoders read at the control rate
         self.tick += 1
+        c1 = clock()
         self._last = self._observe(lidar=self.tick % self.lidar_every == 0,
                                    camera=self.tick % self.camera_every == 0,
                                    wall=wall, bumper=bumper)
+        self.timing["physics"] += c1 - c0
         if self.gui:
             time.sleep(self.control_period_s)  # pace the window for a person; never in DIRECT
         return self._last
@@ -220,11 +227,18 @@ class World:
 
     def _observe(self, lidar: bool, camera: bool, wall: bool, bumper: bool) -> Observation:
         t = self.t
+        c0 = time.perf_counter()
         scan = self.lidar.scan(self.client, self.robot, t) if lidar else self._last.lidar
+        c1 = time.perf_counter()
         frame = self.camera.capture(self.client, self.robot, t) if camera else self._last.camera
-        return Observation(tick=self.tick, t=t, lidar=scan, camera=frame,
+        c2 = time.perf_counter()
+        self.timing["lidar"] += c1 - c0
+        self.timing["camera"] += c2 - c1
+        obs = Observation(tick=self.tick, t=t, lidar=scan, camera=frame,
                            imu=self.imu.take(self.robot_spec.physics.gravity_m_s2),
                            true_pose=self.true_pose(), odom_pose=self.odometry.pose,
                            wall_contact=wall, bumper_contact=bumper,
                            wheel_speeds=(float(self._cmd[0]), float(self._cmd[1])),
                            tilt_rad=self.tilt())
+        self.timing["other"] += time.perf_counter() - c2
+        return obs

@@ -1,0 +1,74 @@
+"""Real-time factor of the default closed-loop experiment, and where the time goes.
+
+Run: ``python benchmarks/closed_loop.py [--scale 1.0] [--local] [--seed 0]``.
+
+Runs every phase of ``experiments/associative_learning.toml`` (durations times
+``--scale``) and prints, per phase and overall, robot seconds per wall second, then the
+wall time per control tick (50 ms of robot time) spent in each part:
+
+- main process: the Brian2 network (neural steps), decoding motion spikes, coding the
+  sensors, recording, and waiting for the world;
+- world process (or the same process with ``--local``): physics (with the IMU and
+  contacts), the LiDAR scan, the camera frame with OpenCV colour detection, the rest.
+
+With the world in its own process (the default), the two columns overlap in time.  The
+first phase includes Brian2's one-off set-up of the network.  A measurement, not a test.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import time
+from dataclasses import replace
+
+from snn_rat.associative import make_loop
+from snn_rat.experiment import load_experiment
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scale", type=float, default=1.0, help="multiply every phase duration")
+    ap.add_argument("--local", action="store_true", help="step the world in this process")
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args()
+    exp = load_experiment("associative_learning")[0]
+    phases = {k: replace(p, duration_s=p.duration_s * args.scale) for k, p in exp.phases.items()}
+    print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}; "
+          f"world {'in this process' if args.local else 'in its own process'}")
+    t_build = time.perf_counter()
+    loop, _ = make_loop(exp, args.seed, parallel=not args.local)
+    print(f"network and world built in {time.perf_counter() - t_build:.1f} s")
+    robot_s = wall_s = 0.0
+    main_parts: dict[str, float] = {}
+    ticks = 0
+    try:
+        for name, phase in phases.items():
+            rec = loop.run_phase(name, phase)
+            n = len(rec.ticks["t"])
+            ticks += n
+            robot_s += rec.duration_s
+            wall_s += rec.wall_s
+            for k, v in rec.timing.items():
+                main_parts[k] = main_parts.get(k, 0.0) + v
+            print(f"phase {name:<9s} {rec.duration_s:6.0f} s robot time in {rec.wall_s:6.1f} s wall: "
+                  f"{rec.duration_s / rec.wall_s:5.1f}x real time")
+        world_parts = loop.world.timing()
+    finally:
+        loop.close()
+    print(f"overall: {robot_s:.0f} s of robot time in {wall_s:.1f} s: {robot_s / wall_s:.1f}x real time")
+    tick_parts = sum(v for k, v in main_parts.items() if k != "total")
+    per = 1e3 / ticks
+    print(f"\nwall time per 50 ms tick ({ticks} ticks):")
+    print(f"  main process   Brian2 network (50 neural steps)  {(main_parts['total'] - tick_parts) * per:6.2f} ms")
+    for k, label in (("decode", "decoding motion spikes"), ("coding", "coding sensors -> drives"),
+                     ("recording", "recording"), ("world_wait", "waiting for / talking to the world")):
+        print(f"                 {label:<33s} {main_parts.get(k, 0.0) * per:6.2f} ms")
+    for k, label in (("physics", "physics, IMU, contacts (10 steps)"), ("lidar", "LiDAR scan (10 Hz)"),
+                     ("camera", "camera + OpenCV colour (10 Hz)"), ("other", "poses, observation")):
+        print(f"  world          {label:<33s} {world_parts.get(k, 0.0) * per:6.2f} ms")
+
+
+if __name__ == "__main__":
+    main()

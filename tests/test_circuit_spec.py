@@ -1,0 +1,46 @@
+"""The circuit as data: the bundled file loads, and every bad value names the file and key."""
+
+import pytest
+
+from snn_rat.circuit.spec import load_circuit
+from snn_rat.config import ConfigError
+
+
+def test_bundled_circuit_has_about_ten_named_neurons():
+    c = load_circuit("associative")
+    assert len(c.neurons) == 10
+    assert {"vibration", "color", "motion"} <= set(c.names)
+    assert [n.name for n in c.of_kind("grid")] == ["grid_0", "grid_1", "grid_2", "grid_3"]
+    assert c.of_kind("grid")[0].grid == (8.8, 45.0, 0.5, 1.2)  # the paper's robot grid cell
+    assert len(c.of_kind("place")) == 3
+    assert c.plasticity.pre == "color" and c.plasticity.post == "motion"
+    assert c.initial_weight() == pytest.approx(0.05)
+    assert c.dt_s == 0.001
+
+
+@pytest.mark.parametrize("override,key,words", [
+    ("circuit.synapses[0].pre=grid_9", "circuit.synapses[0].pre", "names no neuron"),
+    ("circuit.neurons[9].name=motor", "circuit.neurons", "must include a neuron named 'motion'"),
+    ("circuit.lif.tau_m_s=-0.02", "circuit.lif.tau_m_s", "must be > 0"),
+    ("circuit.neurons[4].tau_m_s=-1.0", "circuit.neurons[4].tau_m_s", "must be > 0"),
+    ("circuit.neurons[1].name=grid_0", "circuit.neurons[1].name", "duplicates"),
+    ("circuit.plasticity.pre=grid_0", "circuit.plasticity", "not in [[synapses]]"),
+    ("circuit.plasticity.tau_pre_s=0", "circuit.plasticity.tau_pre_s", "must be > 0"),
+    ("circuit.synapses[0].delay_s=0.0015", "circuit.synapses[0].delay_s", "whole number of dt_s"),
+    ("circuit.neurons[0].kind=cortex", "circuit.neurons[0].kind", "must be one of"),
+    ("circuit.no_such_key=1", "circuit.no_such_key", "not a known key"),
+    ("circuit.coding.vibration_saturation_m_s2=4", "circuit.coding.vibration_saturation_m_s2", "above"),
+])
+def test_bad_circuit_values_name_the_file_and_the_key(override, key, words):
+    with pytest.raises(ConfigError) as err:
+        load_circuit("associative", (override,))
+    msg = str(err.value)
+    assert "associative.toml" in msg and key in msg and words in msg, msg
+
+
+def test_unknown_neuron_in_a_file(tmp_path):
+    src = (load_circuit.__globals__["resolve"]("associative", "circuits")).read_text()
+    bad = tmp_path / "bad.toml"
+    bad.write_text(src.replace('pre = "vibration"', 'pre = "vibrissa"'))
+    with pytest.raises(ConfigError, match=r"bad.toml: circuit.synapses\[7\].pre names no neuron \('vibrissa'"):
+        load_circuit(bad)

@@ -1,0 +1,139 @@
+"""The closed loop with real Brian2 and real pybullet: learning, latency, determinism."""
+
+import math
+
+import numpy as np
+import pytest
+
+from snn_rat import record
+from snn_rat.associative import make_loop, summarize
+from snn_rat.cli import main
+from snn_rat.experiment import load_experiment, run_experiment
+from snn_rat.loop import PhaseSpec
+
+TRAIN = PhaseSpec(30.0, bumpers=True, vibration=True, plasticity=True)
+TEST = PhaseSpec(40.0, bumpers=False, vibration=False, plasticity=False, weight="learned")
+
+
+@pytest.fixture(scope="module")
+def exp():
+    return load_experiment("associative_learning")[0]
+
+
+@pytest.fixture(scope="module")
+def training(exp):
+    """30 s of training, seed 3, world in its own process; and the same in this process."""
+    runs = {}
+    for parallel in (True, False):
+        loop, files = make_loop(exp, 3, parallel=parallel)
+        try:
+            runs[parallel] = (loop.run_phase("training", TRAIN), files, loop.circuit.weights())
+        finally:
+            loop.close()
+    return runs
+
+
+def test_same_seed_same_run_bit_for_bit_in_or_out_of_process(training):
+    a, _, wa = training[True]
+    b, _, wb = training[False]
+    for key in a.ticks:
+        assert np.array_equal(a.ticks[key], b.ticks[key], equal_nan=True), key
+    assert np.array_equal(a.spike_i, b.spike_i) and np.array_equal(a.spike_t, b.spike_t)
+    assert np.array_equal(wa, wb)
+    assert a.events == b.events
+
+
+def test_weight_does_not_move_before_the_first_bump_and_steps_up_at_it(training):
+    rec, _, _ = training[True]
+    tk = rec.ticks
+    bumps = np.flatnonzero(tk["bumper_contact"] > 0)
+    assert bumps.size, "the robot should reach the bumpers in 30 s"
+    first = bumps[0]
+    w0 = tk["weight"][0]
+    assert np.all(tk["weight"][:first + 1] == w0)      # not a bit of change before the bump
+    assert tk["weight"][-1] > w0 + 0.05                 # the exposure raised it
+    causes = [e["cause"] for e in rec.events]
+    assert causes and causes[0] == "vibration"
+
+
+def test_sensor_to_motor_latency_is_exactly_one_tick(training):
+    rec, (arena, robot, _, circuit), _ = training[True]
+    tk = rec.ticks
+    i_motion = circuit.index("motion")
+    over = np.flatnonzero(tk["vibration_peak"] > circuit.coding.vibration_threshold_m_s2)
+    j = over[0]                                          # first observation over threshold
+    assert tk["mode"][j] == 0                           # exploring when it happens
+    assert np.all(tk["counts"][:j, i_motion] == 0)       # motion silent before
+    assert tk["counts"][j, i_motion] > 0                 # it fires during [t_j, t_j+1) ...
+    ev = rec.events[0]
+    assert ev["t"] == pytest.approx(tk["t"][j + 1])      # ... and the turn starts at t_j+1
+    assert tk["left"][j] > 0 and tk["left"][j + 1] < 0 and tk["right"][j + 1] < 0  # backing off
+
+
+def test_trained_robot_turns_at_red_without_any_vibration(exp):
+    loop, (arena, *_) = make_loop(exp, 1, parallel=True)
+    try:
+        learned = np.array([s.weight for s in loop.spec.synapses])
+        learned[loop.spec.plastic_index()] = 1.2
+        loop.learned = learned
+        trained = loop.run_phase("test", TEST)
+        control = loop.run_phase("control", PhaseSpec(40.0, bumpers=False, vibration=False,
+                                                      plasticity=False, weight="initial"))
+    finally:
+        loop.close()
+    s = summarize([trained, control], arena, exp)["phases"]
+    assert s["test"]["avoidances"]["color"] >= 1 and s["test"]["avoidances"]["vibration"] == 0
+    assert s["control"]["avoidances_total"] == 0
+    assert s["test"]["spikes"]["vibration"] == 0 and s["test"]["bumper_contacts"] == 0
+    assert s["test"]["closest_to_red_wall_m"] > s["control"]["closest_to_red_wall_m"]
+
+
+def test_halving_the_neural_dt_barely_changes_the_outcome(exp):
+    from dataclasses import replace
+
+    out = {}
+    for dt in (0.001, 0.0005):
+        loop, _ = make_loop(replace(exp, dt_s=dt), 2, parallel=True)
+        try:
+            learned = np.array([s.weight for s in loop.spec.synapses])
+            learned[loop.spec.plastic_index()] = 1.2
+            loop.learned = learned
+            out[dt] = loop.run_phase("test", PhaseSpec(20.0, bumpers=False, vibration=False,
+                                                       plasticity=False, weight="learned"))
+        finally:
+            loop.close()
+    a, b = out[0.001], out[0.0005]
+    ta, tb = a.events[0]["t"], b.events[0]["t"]
+    assert abs(ta - tb) <= 0.1  # the first colour-triggered turn within two ticks
+    ka = int(round(ta / 0.05))
+    assert np.allclose(a.ticks["x"][:ka], b.ticks["x"][:ka], atol=1e-9)  # same path until then
+    na, nb = (np.sum(r.spike_i == r.names.index("color")) for r in (a, b))
+    assert nb == pytest.approx(na, rel=0.1)
+
+
+def test_interrupted_run_leaves_a_loadable_folder_marked_incomplete(tmp_path):
+    def stop(phase, t, duration, wall):
+        if t >= 3.0:
+            raise KeyboardInterrupt
+
+    out = tmp_path / "cut"
+    with pytest.raises(KeyboardInterrupt):
+        run_experiment("associative_learning", out=out, figures=False, progress=stop)
+    run = record.load_run(out)
+    assert run.info["status"] == "interrupted"
+    d = run.phase("training")
+    assert 40 <= len(d["tick_t"]) <= 80 and not bool(d["complete"])
+    assert run.summary["phases"]["training"]["complete"] is False
+
+
+@pytest.mark.parametrize("override,key", [
+    ("circuit.neurons[0].tau_m_s=-0.01", "circuit.neurons[0].tau_m_s"),
+    ("arena.bumpers[0].height_m=-0.01", "arena.bumpers[0].height_m"),
+    ("phases.test.weight=best", "phases.test.weight"),
+    ("behaviour.no_such=1", "behaviour.no_such"),
+])
+def test_bad_values_stop_the_run_before_any_folder_exists(tmp_path, capsys, override, key):
+    out = tmp_path / "never"
+    assert main(["run", "--out", str(out), "--set", override]) == 2
+    assert key in capsys.readouterr().err
+    assert not out.exists()
