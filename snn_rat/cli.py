@@ -1,4 +1,4 @@
-"""Command line: ``snn-rat run | world | plot``.
+"""Command line: ``snn-rat run | seeds | world | plot``.
 
 Arguments, output folders and progress only; the work is done by library functions.
 """
@@ -90,6 +90,48 @@ def _summary_lines(run) -> list[str]:
     return out
 
 
+def cmd_seeds(args) -> int:
+    from .experiment import load_experiment, run_seeds
+
+    overrides = tuple(args.set or ())
+    load_experiment(args.experiment, overrides)  # fail before creating a folder
+    seeds = _parse_seeds(args.seeds)
+    try:
+        res = run_seeds(args.experiment, seeds, args.out, overrides,
+                        progress=None if args.quiet else ProgressBar())
+    except KeyboardInterrupt:
+        print("\ninterrupted", file=sys.stderr)
+        return 130
+    print(f"seeds {seeds} -> {args.out}/seeds.json")
+    for seed, s in res["summaries"].items():
+        ph = s.get("phases", {})
+        if "training" in ph:
+            t = ph["training"]
+            line = (f"  seed {seed}: weight {t['weight_start']:.2f} -> {t['weight_end']:.2f}; contacts/min "
+                    f"{t['bumper_contacts_per_min_first_third']:.1f} -> {t['bumper_contacts_per_min_last_third']:.1f}")
+            for name in ("test", "control"):
+                if name in ph:
+                    line += (f"; {name}: {ph[name]['avoidances']['color']} colour avoidances, "
+                             f"{ph[name]['red_zone_entries']} red-zone entries")
+            print(line)
+    for k, v in res.get("median", {}).items():
+        print(f"  median {k}: {v:g}")
+    return 0
+
+
+def _parse_seeds(text: str) -> list[int]:
+    out: list[int] = []
+    for part in text.split(","):
+        if "-" in part:
+            a, b = part.split("-", 1)
+            out.extend(range(int(a), int(b) + 1))
+        elif part.strip():
+            out.append(int(part))
+    if not out or any(s < 0 for s in out):
+        raise SystemExit(f"snn-rat seeds: bad --seeds {text!r} (e.g. 0-4 or 0,2,5)")
+    return out
+
+
 class ProgressBar:
     """One line on stderr: phase, simulated time, real-time factor."""
 
@@ -148,6 +190,14 @@ def build_parser() -> argparse.ArgumentParser:
                    help="override a key of the experiment file, e.g. walk.duration_s=60 (repeatable)")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.set_defaults(func=cmd_run)
+
+    sd = sub.add_parser("seeds", help="run an experiment for several seeds and summarise them")
+    sd.add_argument("experiment", nargs="?", default=DEFAULT_EXPERIMENT)
+    sd.add_argument("--seeds", default="0-4", help="e.g. 0-4 or 0,2,5 (default 0-4)")
+    sd.add_argument("--out", required=True, help="folder for seed-N run folders and seeds.json")
+    sd.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a key (repeatable)")
+    sd.add_argument("--quiet", action="store_true", help="no progress bar")
+    sd.set_defaults(func=cmd_seeds)
 
     w = sub.add_parser("world", help="drive a scripted path through an arena and plot every sensor")
     w.add_argument("arena", nargs="?", default="open_field",

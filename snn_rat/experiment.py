@@ -108,3 +108,34 @@ def run_experiment(name: str | Path = DEFAULT_EXPERIMENT, out: str | Path | None
         from .plots import save_figures
         save_figures(run)
     return run
+
+
+def run_seeds(name: str | Path, seeds, out: str | Path, overrides: tuple[str, ...] = (),
+              progress=None) -> dict:
+    """Run an experiment once per seed into ``out/seed-N`` and write ``out/seeds.json``:
+    every seed's summary and, for closed-loop runs, the medians the paper's claims rest on."""
+    import statistics
+
+    out = Path(out)
+    if out.exists() and any(out.iterdir()):
+        raise record.RunError(f"{out}: folder is not empty; refusing to overwrite it (choose another --out)")
+    rows = {}
+    for seed in seeds:
+        run = run_experiment(name, out=out / f"seed-{seed}", seed=seed, overrides=overrides, progress=progress)
+        rows[seed] = run.summary
+    result: dict = {"experiment": str(name), "seeds": list(seeds), "summaries": rows}
+    phases = [s.get("phases", {}) for s in rows.values()]
+    if phases and all("training" in p for p in phases):
+        tr = [p["training"] for p in phases]
+        result["median"] = {
+            "bumper_contacts_per_min_first_third": statistics.median(t["bumper_contacts_per_min_first_third"] for t in tr),
+            "bumper_contacts_per_min_last_third": statistics.median(t["bumper_contacts_per_min_last_third"] for t in tr),
+            "weight_end": statistics.median(t["weight_end"] for t in tr),
+        }
+        for ph in ("test", "control"):
+            if all(ph in p for p in phases):
+                result["median"][f"{ph}_red_zone_entries"] = statistics.median(p[ph]["red_zone_entries"] for p in phases)
+                result["median"][f"{ph}_color_avoidances"] = statistics.median(p[ph]["avoidances"]["color"] for p in phases)
+                result[f"min_{ph}_color_avoidances"] = min(p[ph]["avoidances"]["color"] for p in phases)
+    record.write_json(out / "seeds.json", result)
+    return result

@@ -136,15 +136,15 @@ def plot_weight(run: Run, ax=None):
             if e["phase"] == ph and e["cause"] == "color":
                 ax.plot(e["t"] + offset, np.interp(e["t"], d["tick_t"], d["tick_weight"]), "o", color="red", ms=3)
         ax.axvline(offset, color="0.6", lw=0.8)
-        ax.text(offset + 2, ax.get_ylim()[1] if False else np.nanmax(d["tick_weight"]), ph, fontsize=8,
-                va="bottom", color="0.3")
+        ax.text(offset + 3, 0.97, ph, fontsize=8, va="top", color="0.3",
+                transform=ax.get_xaxis_transform())
         offset = float(t[-1]) + (d["tick_t"][1] - d["tick_t"][0] if len(t) > 1 else 0.0)
     ax.set_xlabel("time (s), phases one after another")
     ax.set_ylabel("weight color -> motion")
     ax.set_title("Synaptic weight from the colour neuron to the motion neuron (Oja's rule): one step per exposure",
                  fontsize=9)
     ax.plot([], [], "o", color="red", ms=3, label="avoidance: colour")
-    ax.legend(fontsize=8, loc="upper left")
+    ax.legend(fontsize=8, loc="center right")
     return ax
 
 
