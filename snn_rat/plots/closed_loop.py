@@ -12,6 +12,7 @@ from matplotlib.patches import Polygon
 from ..config import build
 from ..record import Run
 from ..world.spec import ArenaSpec
+from .common import save_all
 from .world import draw_arena
 
 CAUSE_STYLE = {"vibration": dict(marker="^", color="darkorange", label="avoidance: vibration"),
@@ -149,41 +150,45 @@ def plot_weight(run: Run, ax=None):
 
 
 def plot_spatial_firing(run: Run, fig=None, neurons=("grid_0", "grid_3", "place_0"), fractions=(0.25, 0.5, 1.0)):
-    """The path coloured by grid- and place-cell spikes at increasing amounts of data."""
-    xs, ys, spk = [], [], {n: ([], []) for n in neurons}
+    """The path (odometry, what the grid cells see) coloured by each neuron's firing rate
+    (spikes in a 250 ms window), at increasing amounts of data: all phases one after another."""
+    xs, ys, counts = [], [], {n: [] for n in neurons}
+    dt = 0.05
     for ph in run.phases:
         d = run.phase(ph)
-        t = d["tick_t"]
-        if len(t) < 2:
+        if len(d["tick_t"]) < 2:
             continue
-        dt = t[1] - t[0]
+        dt = float(d["tick_t"][1] - d["tick_t"][0])
         xs.append(d["tick_odom_x"])
         ys.append(d["tick_odom_y"])
         names = [str(n) for n in d["neuron_names"]]
-        base = sum(len(x) for x in xs[:-1])
         for n in neurons:
-            if n in names:
-                st = d["spike_t"][d["spike_i"] == names.index(n)]
-                idx = np.minimum((st / dt).astype(int), len(t) - 1) + base
-                spk[n][0].append(idx)
+            counts[n].append(d["tick_counts"][:, names.index(n)] if n in names else np.zeros(len(d["tick_t"])))
     x, y = np.concatenate(xs), np.concatenate(ys)
     arena = _arena(run)
-    fig = fig or plt.figure(figsize=(3.6 * len(fractions), 3.6 * len(neurons)))
+    fig = fig or plt.figure(figsize=(3.8 * len(fractions), 3.7 * len(neurons)))
     axs = np.atleast_2d(fig.subplots(len(neurons), len(fractions)))
+    box = np.ones(5) / 5  # 250 ms window: a 40 Hz cell fires only 2 spikes in one tick
     for i, n in enumerate(neurons):
-        idx = np.concatenate(spk[n][0]) if spk[n][0] else np.zeros(0, dtype=int)
+        rate = np.convolve(np.concatenate(counts[n]), box, mode="same") / dt
+        vmax = max(1.0, float(np.percentile(rate[rate > 0], 95)) if np.any(rate > 0) else 1.0)
         for j, f in enumerate(fractions):
             ax = axs[i, j]
             k = int(f * len(x))
             draw_arena(ax, arena, bumpers=False)
-            ax.plot(x[:k], y[:k], color="0.75", lw=0.4)
-            sel = idx[idx < k]
-            ax.scatter(x[sel], y[sel], s=2, color=_neuron_color(n), zorder=3)
-            ax.set_title(f"{n}: {sel.size} spikes, {k * 0.05 / 60:.1f} min", fontsize=8)
+            ax.plot(x[:k], y[:k], color="0.8", lw=0.4, zorder=1)
+            on = np.flatnonzero(rate[:k] > 0)
+            sc = ax.scatter(x[on], y[on], c=rate[on], s=3, cmap="jet", vmin=0, vmax=vmax, zorder=3)
+            ax.set_title(f"{n}: {k * dt / 60:.1f} min of data", fontsize=8)
             ax.set_xticks([])
             ax.set_yticks([])
-    fig.suptitle("Robot path (odometry) with grid- and place-cell spikes at increasing amounts of data")
-    fig.tight_layout()
+            ax.set_xlabel("")
+            ax.set_ylabel("")
+            leg = ax.get_legend()
+            if leg is not None:
+                leg.remove()
+        fig.colorbar(sc, ax=axs[i, -1], fraction=0.046, label=f"{n} rate (Hz)")
+    fig.suptitle("Path (odometry) coloured by grid- and place-cell firing, at increasing amounts of data")
     return fig
 
 
@@ -206,17 +211,8 @@ def plot_after_learning(run: Run, fig=None):
 
 
 def save_loop_figures(run: Run) -> list[Path]:
-    out = run.path / "figures"
-    out.mkdir(exist_ok=True)
     figs = {"trajectories": plot_trajectories, "raster": lambda r: plot_raster(r),
             "weight": lambda r: plot_weight(r).figure, "spatial_firing": plot_spatial_firing}
     if "test" in run.phases and "control" in run.phases:
         figs["after_learning"] = plot_after_learning
-    paths = []
-    for name, fn in figs.items():
-        fig = fn(run)
-        p = out / f"{name}.png"
-        fig.savefig(p, dpi=110)
-        plt.close(fig)
-        paths.append(p)
-    return paths
+    return save_all(run, figs)

@@ -11,6 +11,7 @@ from matplotlib.patches import Circle
 
 from ..analysis import autocorrelogram
 from ..record import Run
+from .common import save_all
 
 CMAP = "jet"  # the colour map grid-cell papers use for rate maps
 
@@ -206,13 +207,4 @@ FIGURES = {"grid_walk": plot_walk, "grid_panels": plot_panels, "grid_profiles": 
 
 
 def save_grid_figures(run: Run) -> list[Path]:
-    out = run.path / "figures"
-    out.mkdir(exist_ok=True)
-    paths = []
-    for name, fn in FIGURES.items():
-        fig = fn(run)
-        path = out / f"{name}.png"
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-        paths.append(path)
-    return paths
+    return save_all(run, FIGURES)

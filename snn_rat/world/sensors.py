@@ -206,6 +206,10 @@ class Imu:
             self._gyro_sum = [0.0, 0.0, 0.0]
             self._n = 0
 
+    def pending_yaw_change(self) -> float:
+        """Integral of the gyro's z rate over the samples not yet taken (rad)."""
+        return sum(s[2][2] for s in self._samples) * self.spec.period_s
+
     def take(self, g: float) -> ImuReading:
         """The samples since the last call, as one reading."""
         samples, self._samples = self._samples, []
@@ -265,7 +269,9 @@ class Odometry:
         self.pose = Pose(pose.x, pose.y, pose.yaw)
         self._ticks = (self._count(left_angle), self._count(right_angle))
 
-    def update(self, left_angle: float, right_angle: float) -> None:
+    def update(self, left_angle: float, right_angle: float, gyro_dtheta: float | None = None) -> None:
+        """Advance by the encoder counts since the last call; with ``heading = "gyro"`` the
+        heading change is ``gyro_dtheta`` (rad, the integrated gyro z rate)."""
         n = self.spec.ticks_per_rev
         per_tick = 2 * math.pi / n if n else 1.0
         tl, tr = self._count(left_angle), self._count(right_angle)
@@ -278,6 +284,8 @@ class Odometry:
             dr *= 1 + sr
         d = (dl + dr) / 2
         dth = (dr - dl) / self.robot.wheel_separation_m
+        if self.spec.heading == "gyro" and gyro_dtheta is not None:
+            dth = gyro_dtheta
         p = self.pose
         mid = p.yaw + dth / 2
         self.pose = Pose(p.x + d * math.cos(mid), p.y + d * math.sin(mid), wrap_angle(p.yaw + dth))

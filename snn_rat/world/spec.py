@@ -304,15 +304,23 @@ class OdometrySpec:
     (a calibration error, the main source of drift on a real robot), and each encoder
     increment carries a random slip factor ``1 + N(0, slip_std)``.  Encoders count
     ``ticks_per_rev`` ticks per revolution (0: no quantisation).
+
+    ``heading = "gyro"`` fuses the IMU: the heading integrates the gyro's z rate (with its
+    noise) and the wheels give the distance, as a ROS robot's odometry filter does; a
+    wheel-only heading (``"wheels"``) drifts by ``(e_r - e_l) / b`` rad per metre, about
+    1.5 deg per metre at the default calibration errors.
     """
 
     radius_error_left: float = 0.003
     radius_error_right: float = -0.003
     slip_std: float = 0.02
     ticks_per_rev: int = 2048
+    heading: str = "gyro"
 
     def validate(self, check: Check) -> None:
         check.non_negative(self, "slip_std", "ticks_per_rev")
+        check.that(self.heading in ("gyro", "wheels"), "heading",
+                   f"must be 'gyro' or 'wheels' (got {self.heading!r})")
         for name in ("radius_error_left", "radius_error_right"):
             check.that(abs(getattr(self, name)) < 0.5, name, f"must be within +-0.5 (got {getattr(self, name)!r})")
 

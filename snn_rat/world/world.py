@@ -195,7 +195,8 @@ class World:
                 wall = wall or other in self._wall_ids
                 bumper = bumper or other in self._bumper_ids
         self._cmd = np.array([cl, cr])
-        self.odometry.update(*self._wheel_angles())  # encoders read at the control rate
+        # encoders read at the control rate; heading from the gyro samples of this tick
+        self.odometry.update(*self._wheel_angles(), gyro_dtheta=self.imu.pending_yaw_change())
         self.tick += 1
         c1 = clock()
         self._last = self._observe(lidar=self.tick % self.lidar_every == 0,
