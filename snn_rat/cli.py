@@ -1,4 +1,4 @@
-"""Command line: ``snn-rat run | seeds | world | plot``.
+"""Command line: ``snn-rat run | seeds | export | world | plot``.
 
 Arguments, output folders and progress only; the work is done by library functions.
 """
@@ -70,6 +70,32 @@ def cmd_plot(args) -> int:
         return 2
     for f in paths:
         print(f"figure {f}")
+    return 0
+
+
+def cmd_export_nir(args) -> int:
+    from . import record
+    from .circuit.nir import decode_metadata, run_snapshot, to_nir, write
+    from .circuit.spec import load_circuit
+
+    if args.run:
+        spec, weights, source = run_snapshot(record.load_run(args.run), args.at)
+    else:
+        spec = load_circuit(args.circuit, tuple(args.set or ()))
+        weights, source = None, {"circuit": args.circuit}
+    out = Path(args.output)
+    if out.exists() and not args.force:
+        print(f"snn-rat export: {out} exists; use --force to replace it", file=sys.stderr)
+        return 2
+    graph = to_nir(spec, weights, inputs=args.inputs, weight_bits=args.weight_bits, source=source)
+    write(out, graph)
+    meta = decode_metadata(graph.metadata)
+    plastic = meta.get("plasticity", {}).get("node")
+    print(f"wrote {out}: {len(graph.nodes)} nodes, {len(graph.edges)} edges, dt {meta['dt_s'] * 1e3:g} ms"
+          + (f", {args.weight_bits}-bit weights" if args.weight_bits else ""))
+    if plastic:
+        w = float(graph.nodes[plastic].weight.ravel()[0])
+        print(f"  {plastic}: W = {w:.6g} s (jump {w / float(graph.nodes['motion'].tau[0]):.4f})  [{source.get('at', 'file')}]")
     return 0
 
 
@@ -199,6 +225,20 @@ def build_parser() -> argparse.ArgumentParser:
     sd.add_argument("--quiet", action="store_true", help="no progress bar")
     sd.set_defaults(func=cmd_seeds)
 
+    ex = sub.add_parser("export", help="export the circuit to a neuromorphic exchange format")
+    exs = ex.add_subparsers(dest="format", required=True)
+    en = exs.add_parser("nir", help="the circuit as a NIR graph (nir.read can load it)")
+    en.add_argument("circuit", nargs="?", default="associative", help="circuit file or name in circuits/")
+    en.add_argument("--run", help="take the circuit and its learned weights from this run folder")
+    en.add_argument("--at", default="end", help="with --run: start, end or a time in seconds (default end)")
+    en.add_argument("--weight-bits", type=int, help="quantise weights to N-bit mantissas with a shared exponent")
+    en.add_argument("--inputs", choices=("spikes", "drives"), default="spikes",
+                    help="sensor neurons as spike inputs (default) or as LIF nodes fed by their drives")
+    en.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a circuit key")
+    en.add_argument("-o", "--output", required=True, help="the .nir file to write")
+    en.add_argument("--force", action="store_true", help="replace an existing file")
+    en.set_defaults(func=cmd_export_nir)
+
     w = sub.add_parser("world", help="drive a scripted path through an arena and plot every sensor")
     w.add_argument("arena", nargs="?", default="open_field",
                    help="arena file, or a name in sim/arenas (default: open_field)")
@@ -223,7 +263,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except (ConfigError, RunError) as exc:
+    except (ConfigError, RunError, ValueError) as exc:
         print(f"snn-rat: error: {exc}", file=sys.stderr)
         return 2
 

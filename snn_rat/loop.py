@@ -42,9 +42,12 @@ class PhaseSpec:
     vibration: bool = True
     plasticity: bool = True
     weight: str = "initial"
+    weight_bits: int = 0  # > 0: weights quantised as a chip stores them (snn_rat.circuit.quantize)
 
     def validate(self, check) -> None:
         check.positive(self, "duration_s")
+        check.that(self.weight_bits == 0 or 2 <= self.weight_bits <= 16, "weight_bits",
+                   f"must be 0 (float) or 2-16 (got {self.weight_bits})")
         check.that(self.weight in ("initial", "learned"), "weight",
                    f"must be 'initial' or 'learned' (got {self.weight!r})")
 
@@ -113,6 +116,11 @@ class ClosedLoop:
             if self.learned is None:
                 raise ValueError(f"phase {name!r} wants the learned weight, but no earlier phase learned")
             weights = self.learned
+        if phase.weight_bits:
+            from .circuit.quantize import quantize_spec_weights
+
+            base = weights if weights is not None else np.array([s.weight for s in self.spec.synapses])
+            weights = quantize_spec_weights(self.spec, base, phase.weight_bits)
         self.circuit.reset_state(weights=weights, learning=phase.plasticity)
         obs0 = self.world.reset(seeding.int_seed(self.seed, f"world/{name}"), bumpers=phase.bumpers)
         per_tick = len(obs0.imu.t) or self.robot.physics.control_period_s / self.robot.imu.period_s

@@ -34,8 +34,9 @@ HOMES = {
     "pybullet_utils": ("world/",),
     "cv2": ("world/color.py",),
     "matplotlib": ("plots/",),
-    "nir": ("circuit/nir",),
-    "torch": (),
+    "nir": ("circuit/nir", "circuit/snntorch_replay.py"),
+    "torch": ("circuit/snntorch_replay.py",),
+    "snntorch": ("circuit/snntorch_replay.py",),
 }
 
 

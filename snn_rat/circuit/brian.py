@@ -6,10 +6,12 @@ names.  Inputs are written through raw arrays (:meth:`BrianCircuit.drive`), neve
 unit-checked attribute writes, because the tick writes them 20 times per simulated
 second.
 
-Schedule (Brian2's default within a step): state update, threshold, synaptic effects
-(``on_pre`` before ``on_post``), reset.  A synaptic jump that arrives in the step its
-target fires is therefore wiped by the reset; a zero ``delay_s`` still reaches the target
-one step after the presynaptic spike (it is added after the target's state update).
+Schedule within a step: state update, threshold, reset, synaptic effects (``on_pre``
+before ``on_post``).  The reset is moved before the synapses (Brian2's default puts it
+after them, so a jump arriving in the step its target fires would be wiped); a zero
+``delay_s`` still reaches the target one step after the presynaptic spike (it is added
+after the target's state update and threshold).  Refractoriness holds ``v`` (no leak, no
+threshold) for ``refractory_s`` after a spike; jumps arriving then still add to ``v``.
 """
 
 from __future__ import annotations
@@ -80,6 +82,11 @@ class BrianCircuit:
         self.index = {name: k for k, name in enumerate(spec.names)}
         self.G = b2.NeuronGroup(n, LIF_EQUATIONS, threshold="v > v_th", reset="v = v_reset\nnspk += 1",
                                 refractory="t_ref", method="exact", dt=dt, name="neurons")
+        # reset right after the threshold, before this step's synaptic inputs arrive: an
+        # input in the step a neuron fires then counts towards the next spike instead of
+        # being wiped by the reset (Brian2's default puts resets after synapses)
+        self.G.resetter["spike"].when = "thresholds"
+        self.G.resetter["spike"].order = 1
         lif = [nrn.lif(spec.lif) for nrn in spec.neurons]
         self.G.tau_m = np.array([p.tau_m_s for p in lif]) * b2.second
         self.G.t_ref = np.array([p.refractory_s for p in lif]) * b2.second

@@ -1,0 +1,117 @@
+"""NIR export: round trip, conventions, learned weights, quantisation."""
+
+
+import nir
+import numpy as np
+import pytest
+
+from snn_rat import record
+from snn_rat.circuit.nir import decode_metadata, read, run_snapshot, to_nir, write
+from snn_rat.circuit.quantize import quantize, quantize_spec_weights
+from snn_rat.circuit.spec import load_circuit
+from snn_rat.cli import main
+from snn_rat.experiment import run_experiment
+
+SPEC = load_circuit("associative")
+
+
+def node_arrays(node):
+    return {k: v for k, v in node.to_dict().items() if isinstance(v, np.ndarray)}
+
+
+@pytest.mark.parametrize("inputs", ["spikes", "drives"])
+def test_round_trip_keeps_every_array_and_metadata_entry(tmp_path, inputs):
+    g = to_nir(SPEC, inputs=inputs, weight_bits=None)
+    path = write(tmp_path / "c.nir", g)
+    back = read(path)
+    assert set(back.nodes) == set(g.nodes)
+    assert sorted(back.edges) == sorted(g.edges)
+    for name, node in g.nodes.items():
+        assert type(back.nodes[name]) is type(node)
+        a, b = node_arrays(node), node_arrays(back.nodes[name])
+        assert set(a) == set(b), name
+        for k in a:
+            assert np.array_equal(a[k], b[k]), (name, k)
+    m0, m1 = decode_metadata(g.metadata), decode_metadata(back.metadata)
+    assert set(m0) == set(m1)
+    for k in m0:
+        if isinstance(m0[k], np.ndarray):
+            assert np.array_equal(m0[k], np.asarray(m1[k])), k
+        else:
+            assert m0[k] == m1[k], k
+
+
+def test_graph_shapes_names_and_conventions():
+    g = to_nir(SPEC)
+    meta = decode_metadata(g.metadata)
+    assert meta["dt_s"] == 0.001 and meta["inputs"] == "spikes"
+    assert meta["populations"]["motion"] == ["motion"] and meta["populations"]["grid"][0] == "grid_0"
+    assert isinstance(g.nodes["grid"], nir.Input) and isinstance(g.nodes["motion"], nir.LIF)
+    assert isinstance(g.nodes["motion_output"], nir.Output)
+    assert g.nodes["grid_to_place"].weight.shape == (3, 4)  # (n_out, n_in)
+    assert np.allclose(g.nodes["motion"].tau, 0.02) and np.allclose(g.nodes["place"].tau, 0.05)
+    # W = jump * tau_post / r
+    assert g.nodes["vibration_to_motion"].weight[0, 0] == pytest.approx(1.5 * 0.02)
+    assert g.nodes["grid_to_place"].weight[0, 1] == pytest.approx(0.2 * 0.05)  # grid_1 -> place_0
+    assert g.nodes["grid_to_place"].weight[0, 0] == 0.0                       # grid_0 !-> place_0
+    oja = meta["plasticity"]
+    assert oja["pre"] == "color" and oja["post"] == "motion" and oja["node"] == "color_to_motion"
+    assert oja["sum_of_products"] == "dw = eta*y0*x1 - eta*y0*y1*w"
+    assert oja["tau_pre_s"] == 0.5 and oja["eta"] == pytest.approx(3e-4)
+    assert "Loihi2FLearningRule" in oja["lava_loihi2"] and "x1_tau=500" in oja["lava_loihi2"]
+    assert meta["refractory_s"]["motion"] == 0.002
+    assert "Dirac" in meta["convention"]["spike"]
+
+
+def test_quantisation_uses_few_bits_and_a_shared_exponent():
+    w = np.array([0.05, 0.2, 1.5, -0.7])
+    for bits in (8, 6, 4):
+        q, e = quantize(w, bits)
+        m = q / 2.0 ** e
+        assert np.allclose(m, np.round(m)) and np.max(np.abs(m)) <= 2 ** (bits - 1) - 1
+        assert np.max(np.abs(q - w)) <= 2.0 ** e / 2 + 1e-12
+    q8 = quantize_spec_weights(SPEC, np.array([s.weight for s in SPEC.synapses]), 8)
+    k = SPEC.plastic_index()
+    assert q8[k] == pytest.approx(0.05, rel=0.01)  # its own group: a small weight survives
+    g = to_nir(SPEC, weight_bits=4)
+    assert decode_metadata(g.metadata)["weight_bits"] == 4
+    with pytest.raises(ValueError):
+        quantize(w, 1)
+
+
+@pytest.fixture(scope="module")
+def trained_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("runs") / "trained"
+    return run_experiment("associative_learning", out=out, seed=3, figures=False,
+                          overrides=("phases.training.duration_s=30", "phases.test.duration_s=5",
+                                     "phases.control.duration_s=5"))
+
+
+def test_export_from_a_trained_run_carries_the_learned_weight(trained_run, tmp_path):
+    spec, w, source = run_snapshot(trained_run, "end")
+    learned = float(trained_run.phase("training")["tick_weight"][-1])
+    assert learned > spec.initial_weight() + 0.05
+    out = tmp_path / "trained.nir"
+    assert main(["export", "nir", "--run", str(trained_run.path), "-o", str(out)]) == 0
+    g = read(out)
+    tau = float(g.nodes["motion"].tau[0])
+    assert g.nodes["color_to_motion"].weight[0, 0] == pytest.approx(learned * tau)
+    assert decode_metadata(g.metadata)["source"]["at"] == "end"
+    start = tmp_path / "start.nir"
+    assert main(["export", "nir", "--run", str(trained_run.path), "--at", "start", "-o", str(start)]) == 0
+    assert read(start).nodes["color_to_motion"].weight[0, 0] == pytest.approx(spec.initial_weight() * tau)
+    # a time inside training gives the weight of that moment
+    spec, w_mid, _ = run_snapshot(trained_run, "1.0")
+    assert w_mid[spec.plastic_index()] == pytest.approx(spec.initial_weight())
+
+
+def test_export_refuses_to_overwrite_and_rejects_bad_times(trained_run, tmp_path, capsys):
+    out = tmp_path / "x.nir"
+    out.write_bytes(b"keep me")
+    assert main(["export", "nir", "-o", str(out)]) == 2
+    assert out.read_bytes() == b"keep me"
+    assert main(["export", "nir", "--run", str(trained_run.path), "--at", "9999", "-o",
+                 str(tmp_path / "y.nir")]) == 2
+    assert "outside the run" in capsys.readouterr().err
+    assert not (tmp_path / "y.nir").exists()
+    assert record.load_run(trained_run.path).complete
