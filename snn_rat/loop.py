@@ -43,6 +43,7 @@ class PhaseSpec:
     plasticity: bool = True
     weight: str = "initial"
     weight_bits: int = 0  # > 0: weights quantised as a chip stores them (snn_rat.circuit.quantize)
+    streams: str = ""     # name of the phase's random streams (world, behaviour); the phase's own by default
 
     def validate(self, check) -> None:
         check.positive(self, "duration_s")
@@ -122,10 +123,11 @@ class ClosedLoop:
             base = weights if weights is not None else np.array([s.weight for s in self.spec.synapses])
             weights = quantize_spec_weights(self.spec, base, phase.weight_bits)
         self.circuit.reset_state(weights=weights, learning=phase.plasticity)
-        obs0 = self.world.reset(seeding.int_seed(self.seed, f"world/{name}"), bumpers=phase.bumpers)
+        streams = phase.streams or name  # phases sharing a stream name meet the same noise
+        obs0 = self.world.reset(seeding.int_seed(self.seed, f"world/{streams}"), bumpers=phase.bumpers)
         per_tick = len(obs0.imu.t) or self.robot.physics.control_period_s / self.robot.imu.period_s
         self._phase = _PhaseState(
-            name=name, spec=phase, n=n, obs=obs0, rng=seeding.rng(self.seed, f"behaviour/{name}"),
+            name=name, spec=phase, n=n, obs=obs0, rng=seeding.rng(self.seed, f"behaviour/{streams}"),
             ticks={f: np.zeros(n) for f in TICK_FIELDS},
             counts=np.zeros((n, len(self.names)), dtype=np.int16),
             rates=np.zeros((n, len(self.names)), dtype=np.float32),
