@@ -137,3 +137,24 @@ def test_bad_values_stop_the_run_before_any_folder_exists(tmp_path, capsys, over
     assert main(["run", "--out", str(out), "--set", override]) == 2
     assert key in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_a_run_has_its_figures_and_loads_back_by_name(tmp_path):
+    import snn_rat
+
+    run = snn_rat.run_experiment("associative_learning", out=tmp_path / "r", seed=3,
+                                 overrides=("phases.training.duration_s=20", "phases.test.duration_s=5",
+                                            "phases.control.duration_s=5"))
+    names = ("trajectories", "raster", "weight", "spatial_firing", "after_learning")
+    for name in names:
+        assert (run.path / "figures" / f"{name}.png").stat().st_size > 10_000
+    (run.path / "figures" / "weight.png").unlink()
+    assert main(["plot", str(run.path)]) == 0
+    assert (run.path / "figures" / "weight.png").exists()
+    back = snn_rat.load_run(run.path)
+    assert back.phases == ["training", "test", "control"]
+    spikes = back.spikes("training")
+    assert set(spikes) == {n["name"] for n in run.config["circuit"]["neurons"]}
+    assert spikes["motion"].size > 0 and back.events and back.events[0]["cause"] == "vibration"
+    assert back.summary["weight_end"] == pytest.approx(float(back.phase("training")["tick_weight"][-1]))
+    assert back.config["circuit"]["plasticity"]["eta"] == pytest.approx(3e-4)  # resolved config saved
