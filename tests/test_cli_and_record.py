@@ -97,3 +97,19 @@ def test_atomic_write_leaves_no_temp_files(tmp_path):
     record.write_json(tmp_path / "a.json", {"x": np.float64(1.5), "y": np.arange(2)})
     assert json.loads((tmp_path / "a.json").read_text()) == {"x": 1.5, "y": [0, 1]}
     assert [p.name for p in tmp_path.iterdir()] == ["a.json"]
+
+
+def test_seed_lists_and_a_sweep_refuses_a_used_folder(tmp_path, capsys):
+    from snn_rat.cli import _parse_seeds
+
+    assert _parse_seeds("0-4") == [0, 1, 2, 3, 4]
+    assert _parse_seeds("0,2,5") == [0, 2, 5]
+    assert _parse_seeds("1-2,7") == [1, 2, 7]
+    with pytest.raises(SystemExit):
+        _parse_seeds("")
+    used = tmp_path / "sweep"
+    used.mkdir()
+    (used / "keep.txt").write_text("mine")
+    assert main(["seeds", "--seeds", "0", "--out", str(used), "--quiet"]) == 2
+    assert "not empty" in capsys.readouterr().err
+    assert (used / "keep.txt").read_text() == "mine" and len(list(used.iterdir())) == 1
