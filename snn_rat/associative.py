@@ -9,13 +9,12 @@ the same kind with one phase (bumpers, no learning).
 
 from __future__ import annotations
 
-import math
-import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from . import record
+from .analysis.behaviour import distance_to_arc, onsets, zone_entries
 from .behaviour import BehaviourSpec
 from .config import to_dict
 from .loop import ClosedLoop, PhaseRecord, PhaseSpec, _Interrupted
@@ -66,18 +65,17 @@ def resolve_files(exp: AssociativeExperiment, overrides: tuple[str, ...] = ()):
     """Load the arena, robot and circuit the experiment names, with its own ``set`` and then
     the command line's overrides applied."""
     from .circuit.spec import load_circuit
-    from .world.spec import load_arena, load_robot
+    from .world.spec import is_multiple, load_arena, load_robot
 
     ov = tuple(exp.set) + tuple(overrides)
     arena = load_arena(exp.arena, ov)
     robot, urdf = load_robot(exp.robot, ov)
     circuit = load_circuit(exp.circuit, ov)
-    if exp.dt_s is not None:
-        steps = robot.physics.control_period_s / exp.dt_s
-        if abs(steps - round(steps)) > 1e-9:
-            from .config import ConfigError
-            raise ConfigError("experiment", "dt_s", f"must divide the control period "
-                              f"{robot.physics.control_period_s} s into whole steps (got {exp.dt_s})")
+    dt, key = (exp.dt_s, "dt_s") if exp.dt_s is not None else (circuit.dt_s, "circuit.dt_s")
+    if not is_multiple(robot.physics.control_period_s, dt):
+        from .config import ConfigError
+        raise ConfigError("experiment", key, f"must divide the control period "
+                          f"{robot.physics.control_period_s} s into whole steps (got {dt})")
     return arena, robot, urdf, circuit
 
 
@@ -109,24 +107,24 @@ def run(exp: AssociativeExperiment, seed: int, run_dir, progress=None, overrides
             try:
                 rec = loop.run_phase(name, phase, progress=progress)
             except _Interrupted as stop:
-                _save_phase(run_dir, stop.record, circuit.names)
+                _save_phase(run_dir, stop.record)
                 events.extend(stop.record.events)
                 record.write_json(run_dir / "events.json", events)
                 record.write_json(run_dir / "summary.json", summarize(records + [stop.record], arena, exp))
                 raise KeyboardInterrupt from None
             records.append(rec)
             events.extend(rec.events)
-            _save_phase(run_dir, rec, circuit.names)
+            _save_phase(run_dir, rec)
             record.write_json(run_dir / "events.json", events)
     finally:
         loop.close()
     record.write_json(run_dir / "summary.json", summarize(records, arena, exp))
 
 
-def _save_phase(run_dir, rec: PhaseRecord, names) -> None:
+def _save_phase(run_dir, rec: PhaseRecord) -> None:
     arrays = {f"tick_{k}": v for k, v in rec.ticks.items()}
     arrays.update(imu_t=rec.imu_t, imu_vibration=rec.imu_vibration, spike_i=rec.spike_i,
-                  spike_t=rec.spike_t, neuron_names=np.array(names),
+                  spike_t=rec.spike_t, neuron_names=np.array(rec.names),
                   complete=np.array(rec.complete), wall_s=np.array(rec.wall_s))
     for k, v in rec.timing.items():
         arrays[f"timing_{k}"] = np.array(v)
@@ -134,46 +132,6 @@ def _save_phase(run_dir, rec: PhaseRecord, names) -> None:
 
 
 # --------------------------------------------------------------------------- metrics
-
-
-def onsets(flag: np.ndarray) -> np.ndarray:
-    """Indices where a boolean series turns on."""
-    f = np.asarray(flag, dtype=bool)
-    return np.flatnonzero(f & ~np.r_[False, f[:-1]])
-
-
-def zone_entries(in_zone: np.ndarray, t: np.ndarray, min_gap_s: float = 1.0) -> int:
-    """Entries into the zone; re-entries within ``min_gap_s`` of leaving count as one."""
-    idx = onsets(in_zone)
-    if idx.size == 0:
-        return 0
-    f = np.asarray(in_zone, dtype=bool)
-    leaves = np.flatnonzero(~f & np.r_[False, f[:-1]])
-    count, last_leave = 0, -math.inf
-    for i in idx:
-        if t[i] - last_leave >= min_gap_s or count == 0:
-            count += 1
-        later = leaves[leaves > i]
-        last_leave = t[later[0]] if later.size else math.inf
-    return count
-
-
-def distance_to_arc(x: np.ndarray, y: np.ndarray, arena, color: str = "red") -> np.ndarray:
-    """Distance (m) from each point to the nearest point of the wall arcs of ``color``."""
-    best = np.full(np.shape(x), np.inf)
-    R = arena.radius_m
-    for arc in arena.arcs:
-        if arc.color != color:
-            continue
-        c, h = math.radians(arc.center_deg), math.radians(arc.width_deg) / 2
-        phi = np.arctan2(y, x)
-        d = np.abs((phi - c + np.pi) % (2 * np.pi) - np.pi)
-        r = np.hypot(x, y)
-        inside = d <= h
-        ends = [(R * math.cos(c + s * h), R * math.sin(c + s * h)) for s in (-1, 1)]
-        to_end = np.minimum(*[np.hypot(x - ex, y - ey) for ex, ey in ends])
-        best = np.minimum(best, np.where(inside, R - r, to_end))
-    return best
 
 
 def summarize(records: list[PhaseRecord], arena, exp: AssociativeExperiment) -> dict:

@@ -88,10 +88,12 @@ def wall_steer(angles: np.ndarray, ranges: np.ndarray, spec: BehaviourSpec) -> t
 
 
 def step(state: BehaviourState, motion_spikes: float, vibration_spikes: float, color_spikes: float,
-         color_bearing: float, lidar_angles: np.ndarray, lidar_ranges: np.ndarray, dt_s: float,
+         color_bearing: float, wall: tuple[float, float], dt_s: float,
          spec: BehaviourSpec, rng: np.random.Generator) -> tuple[BehaviourState, float, float, Avoidance | None]:
     """One control tick: returns the new state, forward speed (m/s), turn rate (rad/s) and
-    the avoidance that started this tick, if any."""
+    the avoidance that started this tick, if any.  ``wall`` is :func:`wall_steer` of the
+    tick's LiDAR scan."""
+    nearest, side = wall
     event = None
     if state.mode == "explore" and motion_spikes >= spec.trigger_spikes:
         cause = classify(vibration_spikes, color_spikes)
@@ -122,7 +124,6 @@ def step(state: BehaviourState, motion_spikes: float, vibration_spikes: float, c
         return state, v, w, event
     if mode == "escape":
         v, w = spec.cruise_speed_m_s, 0.0
-        nearest, side = wall_steer(lidar_angles, lidar_ranges, spec)
         if nearest < spec.wall_distance_m:
             return BehaviourState("explore"), *_explore(0.0, nearest, side, spec), event
         left = state.time_left_s - dt_s
@@ -132,7 +133,6 @@ def step(state: BehaviourState, motion_spikes: float, vibration_spikes: float, c
     # explore: OU turn rate, exact discretisation
     a = math.exp(-dt_s / spec.tau_turn_s)
     omega = state.omega * a + spec.turn_std_rad_s * math.sqrt(1 - a * a) * float(rng.standard_normal())
-    nearest, side = wall_steer(lidar_angles, lidar_ranges, spec)
     v, w = _explore(omega, nearest, side, spec)
     return BehaviourState("explore", 0.0, state.turn_sign, omega), v, w, event
 

@@ -11,13 +11,10 @@ import time
 from pathlib import Path
 
 
-def _default_out(kind: str) -> Path:
-    return Path("runs") / f"{kind}-{time.strftime('%Y%m%d-%H%M%S')}"
-
-
 def cmd_world(args) -> int:
     from . import record
     from .config import to_dict
+    from .experiment import default_out
     from .plots import save_world_figures
     from .world.demo import DemoScript, demo_summary, run_world_demo
     from .world.spec import load_arena, load_robot
@@ -26,7 +23,7 @@ def cmd_world(args) -> int:
     overrides = tuple(args.set or ())
     arena = load_arena(args.arena, overrides)
     robot, urdf = load_robot(args.robot, overrides)
-    out = Path(args.out) if args.out else _default_out("world")
+    out = Path(args.out) if args.out else default_out("world")
     script = DemoScript()
     config = {"arena": to_dict(arena), "robot": to_dict(robot), "urdf": str(urdf),
               "script": to_dict(script), "seed": args.seed, "overrides": list(overrides)}

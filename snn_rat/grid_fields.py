@@ -185,10 +185,11 @@ def compute(exp: GridFieldsExperiment, seed: int) -> tuple[dict[str, np.ndarray]
     # the reference cell, both models, and its rate along the two grid-frame directions
     ideal = ideal_rate_map(ref.rate, edges, radius)
     arrays["reference_map"] = ideal.rate
-    arrays["reference_interference_map"] = ideal_rate_map(ref.interference, edges, radius).rate
+    interference = ideal_rate_map(ref.interference, edges, radius)
+    arrays["reference_interference_map"] = interference.rate
     arrays["reference_centres"] = firing_centres(ref, radius)
     summary["reference"] = _panel(ideal, ref)
-    summary["reference_interference"] = _panel(ideal_rate_map(ref.interference, edges, radius), ref)
+    summary["reference_interference"] = _panel(interference, ref)
     c0 = firing_centres(ref, 0.8 * ref.spacing_m)
     c0 = c0[np.argmin(np.hypot(*c0.T))] if len(c0) else np.zeros(2)
     # the model is defined beyond the arena: show enough of each line to see the period

@@ -28,6 +28,7 @@ import numpy as np
 from . import behaviour as bh
 from .circuit.brian import BrianCircuit
 from .coding import Encoder
+from .world.spec import is_multiple
 
 MODE_CODE = {m: i for i, m in enumerate(bh.MODES)}
 
@@ -94,8 +95,7 @@ class ClosedLoop:
         self.T = robot_spec.physics.control_period_s
         self.encoder = Encoder.from_spec(circuit_spec)
         self.circuit = BrianCircuit(circuit_spec, dt_s=dt_s, seed=seed, tick=self._tick, tick_period_s=self.T)
-        steps = self.T / self.circuit.dt_s
-        if abs(steps - round(steps)) > 1e-9:
+        if not is_multiple(self.T, self.circuit.dt_s):
             raise ValueError(f"control period {self.T} s is not a whole number of neural steps "
                              f"dt = {self.circuit.dt_s} s")
         self.names = circuit_spec.names
@@ -126,12 +126,13 @@ class ClosedLoop:
         streams = phase.streams or name  # phases sharing a stream name meet the same noise
         obs0 = self.world.reset(seeding.int_seed(self.seed, f"world/{streams}"), bumpers=phase.bumpers)
         per_tick = len(obs0.imu.t) or self.robot.physics.control_period_s / self.robot.imu.period_s
+        n_imu = int(n * round(per_tick)) + 16
         self._phase = _PhaseState(
             name=name, spec=phase, n=n, obs=obs0, rng=seeding.rng(self.seed, f"behaviour/{streams}"),
             ticks={f: np.zeros(n) for f in TICK_FIELDS},
             counts=np.zeros((n, len(self.names)), dtype=np.int16),
             rates=np.zeros((n, len(self.names)), dtype=np.float32),
-            imu_t=np.zeros(int(n * round(per_tick)) + 16), imu_v=np.zeros(int(n * round(per_tick)) + 16),
+            imu_t=np.zeros(n_imu), imu_v=np.zeros(n_imu),
             progress=progress, wall0=time.perf_counter())
         complete = True
         try:
@@ -183,8 +184,9 @@ class ClosedLoop:
         red = obs.camera.colors.get(self.spec.coding.color_name)
         frac = red.fraction if red is not None else 0.0
         bearing = red.bearing_rad if red is not None and red.fraction > 0 else math.nan
+        wall = bh.wall_steer(obs.lidar.angles, obs.lidar.ranges, self.behaviour)
         state, v, w, event = bh.step(ps.state, counts[self.i_motion], counts[self.i_vib], counts[self.i_color],
-                                     bearing, obs.lidar.angles, obs.lidar.ranges, self.T, self.behaviour, ps.rng)
+                                     bearing, wall, self.T, self.behaviour, ps.rng)
         ps.state = state
         left, right = bh.wheels(v, w, self.robot.wheel_separation_m)
         c2 = clock()
@@ -206,7 +208,7 @@ class ClosedLoop:
         rec["in_zone"][k] = self.arena.in_zone(tp.x, tp.y)
         rec["weight"][k] = self.circuit.plastic_weight() if self.circuit.plastic is not None else math.nan
         rec["mode"][k] = MODE_CODE[state.mode]
-        rec["front_range"][k] = bh.wall_steer(obs.lidar.angles, obs.lidar.ranges, self.behaviour)[0]
+        rec["front_range"][k] = wall[0]
         rec["tilt"][k] = obs.tilt_rad
         if k > 0:
             ps.counts[k - 1] = counts  # spikes of [t_{k-1}, t_k), produced by tick k-1's drives

@@ -138,6 +138,25 @@ class Run:
     def phase(self, name: str) -> dict[str, np.ndarray]:
         return self[f"phase_{name}"]
 
+    def phase_offsets(self) -> dict[str, float]:
+        """Start time (s) of each phase when the phases are laid one after another."""
+        out, offset = {}, 0.0
+        for ph in self.phases:
+            out[ph] = offset
+            t = self.phase(ph)["tick_t"]
+            if len(t):
+                offset += float(t[-1] + (t[1] - t[0] if len(t) > 1 else 0.0))
+        return out
+
+    def timeline(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        """Per-tick array ``tick_<name>`` of every phase, one after another, with its times."""
+        offsets = self.phase_offsets()
+        ts = [self.phase(ph)["tick_t"] + offsets[ph] for ph in self.phases]
+        vs = [self.phase(ph)[f"tick_{name}"] for ph in self.phases]
+        if not ts:
+            return np.zeros(0), np.zeros(0)
+        return np.concatenate(ts), np.concatenate(vs)
+
     def spikes(self, phase: str) -> dict[str, np.ndarray]:
         """Spike times (s from the phase start) of every neuron of a phase, by name."""
         d = self.phase(phase)

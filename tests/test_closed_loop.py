@@ -1,6 +1,5 @@
 """The closed loop with real Brian2 and real pybullet: learning, latency, determinism."""
 
-import math
 
 import numpy as np
 import pytest

@@ -73,17 +73,17 @@ def test_wheels_and_avoidance_turn_away_from_the_cue():
     angles = np.radians(np.arange(-135, 136))
     far = np.full(angles.shape, 2.0)
     # red seen to the left (bearing > 0): a colour-triggered turn goes right (clockwise)
-    st, v, w, ev = bh.step(bh.BehaviourState(), 1, 0, 3, math.radians(10), angles, far, 0.05, spec, rng)
+    st, v, w, ev = bh.step(bh.BehaviourState(), 1, 0, 3, math.radians(10), bh.wall_steer(angles, far, spec), 0.05, spec, rng)
     assert ev.cause == "color" and st.mode == "turn" and w < 0 and v == 0
     # a bump: back off first
-    st, v, w, ev = bh.step(bh.BehaviourState(), 2, 1, 0, math.nan, angles, far, 0.05, spec, rng)
+    st, v, w, ev = bh.step(bh.BehaviourState(), 2, 1, 0, math.nan, bh.wall_steer(angles, far, spec), 0.05, spec, rng)
     assert ev.cause == "vibration" and st.mode == "backup" and v < 0
     # no motion spike: explore at cruise speed
-    st, v, w, ev = bh.step(bh.BehaviourState(), 0, 0, 0, math.nan, angles, far, 0.05, spec, rng)
+    st, v, w, ev = bh.step(bh.BehaviourState(), 0, 0, 0, math.nan, bh.wall_steer(angles, far, spec), 0.05, spec, rng)
     assert ev is None and v == spec.cruise_speed_m_s
     # a wall ahead: slow down and steer to the open side
     near = far.copy()
     near[np.abs(angles) < np.radians(40)] = 0.2
     near[angles > np.radians(40)] = 0.5
-    st, v, w, ev = bh.step(bh.BehaviourState(), 0, 0, 0, math.nan, angles, near, 0.05, spec, rng)
+    st, v, w, ev = bh.step(bh.BehaviourState(), 0, 0, 0, math.nan, bh.wall_steer(angles, near, spec), 0.05, spec, rng)
     assert v < spec.cruise_speed_m_s and w < 0  # more room on the right

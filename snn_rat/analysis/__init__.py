@@ -1,10 +1,11 @@
 """Analysis as the field does it: rate maps, autocorrelograms, gridness, spatial information."""
 
+from .behaviour import distance_to_arc, onsets, zone_entries
 from .grid import GridStats, autocorrelogram, grid_stats, local_peaks, rotate
 from .place import Field, gaussian_field_information, place_fields, skaggs_information
 from .ratemap import (RateMap, field_fraction, ideal_rate_map, peak_to_mean, rate_map, smooth,
                       square_edges)
 
-__all__ = ["GridStats", "autocorrelogram", "grid_stats", "local_peaks", "rotate", "Field",
+__all__ = ["distance_to_arc", "onsets", "zone_entries", "GridStats", "autocorrelogram", "grid_stats", "local_peaks", "rotate", "Field",
            "gaussian_field_information", "place_fields", "skaggs_information", "RateMap",
            "field_fraction", "ideal_rate_map", "peak_to_mean", "rate_map", "smooth", "square_edges"]

@@ -190,18 +190,9 @@ def run_snapshot(run, at: str = "end"):
     k = spec.plastic_index()
     if at == "start" or k is None:
         return spec, w, {"run": str(run.path), "at": "start"}
-    series_t, series_w, offset = [], [], 0.0
-    for ph in run.phases:
-        d = run.phase(ph)
-        t = d["tick_t"]
-        if len(t) == 0:
-            continue
-        series_t.append(t + offset)
-        series_w.append(d["tick_weight"])
-        offset += float(t[-1] + (t[1] - t[0] if len(t) > 1 else 0.0))
-    if not series_t:
+    ts, ws = run.timeline("weight")
+    if ts.size == 0:
         raise ValueError(f"{run.path}: no phase data to take weights from")
-    ts, ws = np.concatenate(series_t), np.concatenate(series_w)
     if at == "end":
         # the end of the last phase that learned, which later phases keep
         learned = [ph for ph in run.phases if run.config["experiment"]["phases"].get(ph, {}).get("plasticity")]

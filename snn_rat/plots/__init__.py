@@ -12,16 +12,15 @@ matplotlib.use("Agg")  # figures are written to files; no display is needed
 from .world import (draw_arena, plot_camera_frames, plot_lidar_views, plot_vibration,  # noqa: E402
                     plot_world_top, save_world_figures)
 
+from .closed_loop import save_loop_figures  # noqa: E402
 from .spatial import save_grid_figures  # noqa: E402
 
-FIGURES = {"world_demo": save_world_figures, "grid_cell_fields": save_grid_figures}
+FIGURES = {"world_demo": save_world_figures, "grid_cell_fields": save_grid_figures,
+           "associative_learning": save_loop_figures}
 
 
 def save_figures(run):
     """Draw every figure of ``run`` (dispatching on its kind); returns the file paths."""
-    if run.kind == "associative_learning" and "associative_learning" not in FIGURES:
-        from .closed_loop import save_loop_figures
-        FIGURES["associative_learning"] = save_loop_figures
     try:
         fn = FIGURES[run.kind]
     except KeyError:

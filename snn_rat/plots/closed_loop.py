@@ -2,29 +2,21 @@
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.patches import Polygon
 
-from ..config import build
+from ..analysis.behaviour import onsets
 from ..record import Run
 from ..world.spec import ArenaSpec
 from .common import save_all
-from .world import draw_arena
+from .world import VIBRATION_THRESHOLD, _arena, draw_arena
 
 CAUSE_STYLE = {"vibration": dict(marker="^", color="darkorange", label="avoidance: vibration"),
                "color": dict(marker="o", color="red", label="avoidance: colour"),
                "other": dict(marker="x", color="0.3", label="avoidance: other")}
-VIBRATION_THRESHOLD = 5.0
-
-
-def _arena(run: Run) -> ArenaSpec:
-    return build(ArenaSpec, run.config["arena"], str(run.path / "config.json"), "arena")
-
-
 def _phase_cfg(run: Run, name: str) -> dict:
     return run.config.get("experiment", {}).get("phases", {}).get(name, {})
 
@@ -125,12 +117,13 @@ def _neuron_color(name: str):
 def plot_weight(run: Run, ax=None):
     """The colour-to-motion weight over time, bumper contacts and avoidances marked."""
     ax = ax or plt.subplots(figsize=(11, 3.8))[1]
-    offset = 0.0
+    offsets = run.phase_offsets()
     for ph in run.phases:
         d = run.phase(ph)
+        offset = offsets[ph]
         t = d["tick_t"] + offset
         ax.plot(t, d["tick_weight"], color="k", lw=1.2)
-        bumps = np.flatnonzero((d["tick_bumper_contact"] > 0) & ~np.r_[False, d["tick_bumper_contact"][:-1] > 0])
+        bumps = onsets(d["tick_bumper_contact"] > 0)
         ax.plot(t[bumps], np.full(bumps.size, np.nanmin(d["tick_weight"]) if len(t) else 0), "|",
                 color="goldenrod", ms=14, mew=1.5, label="bumper contact" if ph == run.phases[0] else None)
         for e in run.events:
@@ -139,7 +132,6 @@ def plot_weight(run: Run, ax=None):
         ax.axvline(offset, color="0.6", lw=0.8)
         ax.text(offset + 3, 0.97, ph, fontsize=8, va="top", color="0.3",
                 transform=ax.get_xaxis_transform())
-        offset = float(t[-1]) + (d["tick_t"][1] - d["tick_t"][0] if len(t) > 1 else 0.0)
     ax.set_xlabel("time (s), phases one after another")
     ax.set_ylabel("weight color -> motion")
     ax.set_title("Synaptic weight from the colour neuron to the motion neuron (Oja's rule): one step per exposure",

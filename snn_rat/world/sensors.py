@@ -7,7 +7,6 @@ measured in it, counter-clockwise from x, in radians.
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass, field
 
 import numpy as np
