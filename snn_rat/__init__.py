@@ -1,7 +1,11 @@
 """snn-rat: a neuromorphic robot that learns, like a rat, that a colour predicts a bump.
 
 The package is light to import; heavy dependencies (brian2, pybullet, cv2, matplotlib) load
-only in the modules that own them.
+only in the modules that own them.  The public API:
+
+- :func:`run_experiment` runs an experiment file into a run folder;
+- :func:`load_run` loads a run folder back as a typed result
+  (:class:`snn_rat.results.store.Run`).
 """
 
 __version__ = "0.1.0"
@@ -9,13 +13,13 @@ __version__ = "0.1.0"
 
 def run_experiment(*args, **kwargs):
     """Run an experiment file into a run folder; see :func:`snn_rat.experiment.run_experiment`."""
-    from .experiment import run_experiment as _run
+    from .experiment import run_experiment as run
 
-    return _run(*args, **kwargs)
+    return run(*args, **kwargs)
 
 
 def load_run(folder):
-    """Load a saved run folder; see :func:`snn_rat.record.load_run`."""
-    from .record import load_run as _load
+    """Load a saved run folder; see :func:`snn_rat.results.store.load_run`."""
+    from .results.store import load_run as load
 
-    return _load(folder)
+    return load(folder)

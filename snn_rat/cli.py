@@ -7,59 +7,23 @@ from __future__ import annotations
 
 import argparse
 import sys
-import time
 from pathlib import Path
 
 
 def cmd_world(args) -> int:
-    from . import record
-    from .config import to_dict
-    from .experiment import default_out
-    from .plots import save_world_figures
-    from .world.demo import DemoScript, demo_summary, run_world_demo
-    from .world.spec import load_arena, load_robot
-    from .world.world import World
-
-    overrides = tuple(args.set or ())
-    arena = load_arena(args.arena, overrides)
-    robot, urdf = load_robot(args.robot, overrides)
-    out = Path(args.out) if args.out else default_out("world")
-    script = DemoScript()
-    config = {"arena": to_dict(arena), "robot": to_dict(robot), "urdf": str(urdf),
-              "script": to_dict(script), "seed": args.seed, "overrides": list(overrides)}
-    run_dir = record.create_run_dir(out, "world_demo", args.seed, config)
-    print(f"snn-rat world: arena {arena.name}, seed {args.seed} -> {run_dir}")
-    wall0 = time.perf_counter()
-    try:
-        with World(arena, robot, urdf=urdf, gui=args.gui) as world:
-            data = run_world_demo(world, args.seed, script)
-    except KeyboardInterrupt:
-        record.mark(run_dir, "interrupted")
-        print("interrupted; the run folder is marked incomplete", file=sys.stderr)
-        return 130
-    wall = time.perf_counter() - wall0
-    summary = demo_summary(data)
-    summary["real_time_factor"] = summary["duration_s"] / wall
-    record.write_arrays(run_dir / "world.npz", data)
-    record.write_json(run_dir / "summary.json", summary)
-    record.mark(run_dir, "complete")
-    figures = save_world_figures(record.load_run(run_dir))
-    print(f"  drove {summary['distance_m']:.2f} m in {summary['duration_s']:.1f} s of robot time "
-          f"({summary['real_time_factor']:.1f}x real time)")
-    print(f"  bumper crossings: peak vibration {', '.join(f'{p:.1f}' for p in summary['bumper_span_peaks_m_s2'])} m/s^2; "
-          f"flat driving max {summary['flat_driving_max_vibration_m_s2']:.2f} m/s^2")
-    print(f"  odometry error {100 * summary['odometry_error_m']:.1f} cm "
-          f"({100 * summary['odometry_error_fraction']:.1f}% of the distance)")
-    for f in figures:
-        print(f"  figure {f}")
-    return 0
+    """``snn-rat world`` runs ``experiments/world_demo.toml`` with the arena and robot given."""
+    overrides = [f"arena={args.arena}", f"robot={args.robot}"] + (["gui=true"] if args.gui else [])
+    args.experiment = "world_demo"
+    args.set = overrides + list(args.set or ())
+    args.quiet = True
+    return cmd_run(args)
 
 
 def cmd_plot(args) -> int:
-    from . import record
-    from .plots import save_figures
+    from .experiment import save_figures
+    from .results.store import load_run
 
-    run = record.load_run(args.run)
+    run = load_run(args.run)
     try:
         paths = save_figures(run)
     except ValueError as exc:
@@ -71,12 +35,12 @@ def cmd_plot(args) -> int:
 
 
 def cmd_export_nir(args) -> int:
-    from . import record
-    from .circuit.nir import decode_metadata, run_snapshot, to_nir, write
-    from .circuit.spec import load_circuit
+    from .export.nir import decode_metadata, run_snapshot, to_nir, write
+    from .model.circuit import load_circuit
+    from .results.store import load_run
 
     if args.run:
-        spec, weights, source = run_snapshot(record.load_run(args.run), args.at)
+        spec, weights, source = run_snapshot(load_run(args.run), args.at)
     else:
         spec = load_circuit(args.circuit, tuple(args.set or ()))
         weights, source = None, {"circuit": args.circuit}
@@ -87,30 +51,14 @@ def cmd_export_nir(args) -> int:
     graph = to_nir(spec, weights, inputs=args.inputs, weight_bits=args.weight_bits, source=source)
     write(out, graph)
     meta = decode_metadata(graph.metadata)
-    plastic = meta.get("plasticity", {}).get("node")
     print(f"wrote {out}: {len(graph.nodes)} nodes, {len(graph.edges)} edges, dt {meta['dt_s'] * 1e3:g} ms"
           + (f", {args.weight_bits}-bit weights" if args.weight_bits else ""))
-    if plastic:
-        w = float(graph.nodes[plastic].weight.ravel()[0])
-        print(f"  {plastic}: W = {w:.6g} s (jump {w / float(graph.nodes['motion'].tau[0]):.4f})  [{source.get('at', 'file')}]")
+    for rule in meta.get("plasticity", []):
+        node = rule["node"]
+        w = float(graph.nodes[node].weight.ravel()[0])
+        tau = spec.neurons[spec.index(rule["post"])].lif(spec.lif).tau_m_s
+        print(f"  {node}: W = {w:.6g} s (jump {w / tau:.4f})  [{source.get('at', 'file')}]")
     return 0
-
-
-def _summary_lines(run) -> list[str]:
-    s = run.summary
-    if run.kind != "associative_learning":
-        return []
-    out = []
-    if s.get("weight_start") is not None:
-        out.append(f"colour -> motion weight: {s['weight_start']:.3f} at the start of training, "
-                   f"{s['weight_end']:.3f} at its end")
-    for name, p in s.get("phases", {}).items():
-        a = p["avoidances"]
-        out.append(f"{name}: {a['vibration']} avoidances by vibration, {a['color']} by colour; "
-                   f"{p['red_zone_entries']} red-zone entries, {p['bumper_contacts']} bumper contacts")
-    if s.get("real_time_factor"):
-        out.append(f"{s['real_time_factor']:.1f}x real time")
-    return out
 
 
 def cmd_seeds(args) -> int:
@@ -125,18 +73,13 @@ def cmd_seeds(args) -> int:
     except KeyboardInterrupt:
         print("\ninterrupted", file=sys.stderr)
         return 130
+    from .experiment import summary_lines
+    from .results.store import load_run
+
     print(f"seeds {seeds} -> {args.out}/seeds.json")
-    for seed, s in res["summaries"].items():
-        ph = s.get("phases", {})
-        if "training" in ph:
-            t = ph["training"]
-            line = (f"  seed {seed}: weight {t['weight_start']:.2f} -> {t['weight_end']:.2f}; contacts/min "
-                    f"{t['bumper_contacts_per_min_first_third']:.1f} -> {t['bumper_contacts_per_min_last_third']:.1f}")
-            for name in ("test", "control"):
-                if name in ph:
-                    line += (f"; {name}: {ph[name]['avoidances']['color']} colour avoidances, "
-                             f"{ph[name]['red_zone_entries']} red-zone entries")
-            print(line)
+    for seed in res["summaries"]:
+        lines = summary_lines(load_run(Path(args.out) / f"seed-{seed}"))
+        print(f"  seed {seed}: " + "; ".join(lines))
     for k, v in res.get("median", {}).items():
         print(f"  median {k}: {v:g}")
     return 0
@@ -179,7 +122,7 @@ class ProgressBar:
 
 
 def cmd_run(args) -> int:
-    from .experiment import load_experiment, run_experiment
+    from .experiment import load_experiment, run_experiment, summary_lines
 
     overrides = tuple(args.set or ())
     cfg, path, _ = load_experiment(args.experiment, overrides)  # fail before creating a folder
@@ -191,7 +134,7 @@ def cmd_run(args) -> int:
         print("\ninterrupted: the run folder is kept, marked incomplete", file=sys.stderr)
         return 130
     print(f"  run folder {run.path}")
-    for line in _summary_lines(run):
+    for line in summary_lines(run):
         print(f"  {line}")
     for f in sorted((run.path / "figures").glob("*.png")):
         print(f"  figure {f}")
@@ -254,8 +197,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from .config import ConfigError
-    from .record import RunError
+    from .core.config import ConfigError
+    from .results.store import RunError
 
     args = build_parser().parse_args(argv)
     try:

@@ -1,10 +1,11 @@
 """Shared fixtures: real pybullet worlds in DIRECT mode with the bundled arena and robot."""
 
 import math
+from types import SimpleNamespace
 
 import pytest
 
-from snn_rat.world.spec import load_arena, load_robot
+from snn_rat.worlds.pybullet.spec import load_arena, load_robot
 
 
 @pytest.fixture(scope="session")
@@ -12,17 +13,46 @@ def robot():
     return load_robot("rat_bot")
 
 
+def merged(step, colors=("red",)):
+    """One view of ``(Observation, StepInfo)`` for the sensor tests: the observation's
+    fields, the ground truth beside them, and the camera frame's colours (OpenCV)."""
+    from snn_rat.perception.color import detect_colors
+
+    obs, info = step
+    cam = obs.camera
+    camera = SimpleNamespace(t=cam.t, image=cam.image, frame=cam,
+                             colors=detect_colors(cam.image, colors, cam.hfov_deg))
+    return SimpleNamespace(**{**vars(obs), **vars(info), "camera": camera, "obs": obs, "info": info})
+
+
+class SensorWorld:
+    """A World whose ``reset``/``step`` return :func:`merged` views (tests only)."""
+
+    def __init__(self, world):
+        self.world = world
+
+    def __getattr__(self, name):
+        return getattr(self.world, name)
+
+    def reset(self, seed, start=None, bumpers=None):
+        options = {k: v for k, v in (("start", start), ("bumpers", bumpers)) if v is not None}
+        return merged(self.world.reset(seed, options))
+
+    def step(self, left, right):
+        return merged(self.world.step(left, right))
+
+
 @pytest.fixture
 def make_world(robot):
     """Build a World from the bundled files plus overrides; closes it afterwards."""
-    from snn_rat.world.world import World
+    from snn_rat.worlds.pybullet.world import World
 
     worlds = []
 
     def make(*overrides):
         w = World(load_arena("open_field", overrides), robot[0], urdf=robot[1])
         worlds.append(w)
-        return w
+        return SensorWorld(w)
 
     yield make
     for w in worlds:
@@ -36,6 +66,6 @@ def drive(world, left, right, seconds):
 
 
 def pose(x, y, yaw_deg):
-    from snn_rat.world.sensors import Pose
+    from snn_rat.worlds.observation import Pose
 
     return Pose(x, y, math.radians(yaw_deg))

@@ -2,34 +2,36 @@
 
 import pytest
 
-from snn_rat.circuit.spec import load_circuit
-from snn_rat.config import ConfigError
+from snn_rat.model.circuit import load_circuit
+from snn_rat.core.config import ConfigError
 
 
 def test_bundled_circuit_has_about_ten_named_neurons():
     c = load_circuit("associative")
     assert len(c.neurons) == 10
     assert {"vibration", "color", "motion"} <= set(c.names)
-    assert [n.name for n in c.of_kind("grid")] == ["grid_0", "grid_1", "grid_2", "grid_3"]
-    assert c.of_kind("grid")[0].grid == (8.8, 45.0, 0.5, 1.2)  # the paper's robot grid cell
-    assert len(c.of_kind("place")) == 3
-    assert c.plasticity.pre == "color" and c.plasticity.post == "motion"
-    assert c.initial_weight() == pytest.approx(0.05)
+    pops = c.populations()
+    assert [c.names[i] for i in pops["grid"]] == ["grid_0", "grid_1", "grid_2", "grid_3"]
+    assert len(pops["place"]) == 3 and list(pops) == ["grid", "place", "vibration", "color", "motion"]
+    assert [(p.pre, p.post) for p in c.plastic] == [("color", "motion")]
+    assert c.initial_weights()[c.plastic_indices()[0]] == pytest.approx(0.05)
     assert c.dt_s == 0.001
+    assert c.driven() == {"place_0", "place_1", "place_2", "motion"}  # the rest take sensor input
 
 
 @pytest.mark.parametrize("override,key,words", [
     ("circuit.synapses[0].pre=grid_9", "circuit.synapses[0].pre", "names no neuron"),
-    ("circuit.neurons[9].name=motor", "circuit.neurons", "must include a neuron named 'motion'"),
+    ("circuit.neurons[9].name=motor", "circuit.synapses[7].post", "names no neuron"),
     ("circuit.lif.tau_m_s=-0.02", "circuit.lif.tau_m_s", "must be > 0"),
     ("circuit.neurons[4].tau_m_s=-1.0", "circuit.neurons[4].tau_m_s", "must be > 0"),
     ("circuit.neurons[1].name=grid_0", "circuit.neurons[1].name", "duplicates"),
-    ("circuit.plasticity.pre=grid_0", "circuit.plasticity", "not in [[synapses]]"),
-    ("circuit.plasticity.tau_pre_s=0", "circuit.plasticity.tau_pre_s", "must be > 0"),
+    ("circuit.plastic[0].pre=grid_0", "circuit.plastic[0]", "not in [[synapses]]"),
+    ("circuit.plastic[0].tau_pre_s=0", "circuit.plastic[0].tau_pre_s", "must be > 0"),
     ("circuit.synapses[0].delay_s=0.0015", "circuit.synapses[0].delay_s", "whole number of dt_s"),
-    ("circuit.neurons[0].kind=cortex", "circuit.neurons[0].kind", "must be one of"),
+    ("circuit.neurons[0].population=1cortex", "circuit.neurons[0].population", "must be an identifier"),
+    ("circuit.neurons[0].kind=grid", "circuit.neurons[0].kind", "not a known key"),
     ("circuit.no_such_key=1", "circuit.no_such_key", "not a known key"),
-    ("circuit.coding.vibration_saturation_m_s2=4", "circuit.coding.vibration_saturation_m_s2", "above"),
+    ("circuit.coding.vibration_saturation_m_s2=4", "circuit.coding", "not a known key"),
 ])
 def test_bad_circuit_values_name_the_file_and_the_key(override, key, words):
     with pytest.raises(ConfigError) as err:

@@ -4,11 +4,11 @@
 import numpy as np
 import pytest
 
-from snn_rat import record
-from snn_rat.associative import make_loop, summarize
+from snn_rat.results import store as record
+from snn_rat.tasks.closed_loop import make_loop, summarize
 from snn_rat.cli import main
 from snn_rat.experiment import load_experiment, run_experiment
-from snn_rat.loop import PhaseSpec
+from snn_rat.tasks.closed_loop import PhaseSpec
 
 TRAIN = PhaseSpec(30.0, bumpers=True, vibration=True, plasticity=True)
 TEST = PhaseSpec(40.0, bumpers=False, vibration=False, plasticity=False, weight="learned")

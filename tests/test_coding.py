@@ -5,12 +5,25 @@ import math
 import numpy as np
 import pytest
 
-from snn_rat import behaviour as bh
-from snn_rat.circuit.spec import CodingSpec, LifParams, load_circuit
-from snn_rat.coding import Encoder, color_rate, drive_for_rate, lif_rate, vibration_rate
+from snn_rat.control import behaviour as bh
+from snn_rat.interface.bindings import load_bindings
+from snn_rat.interface.coding import drive_for_rate, lif_rate, ramp_rate
+from snn_rat.interface.encoder import Encoder
+from snn_rat.model.circuit import LifParams, load_circuit
+from snn_rat.perception.lidar import wall_steer
 
 LIF = LifParams()
-CODING = CodingSpec()
+BIND = load_bindings("associative")
+VIB, COL = BIND.inputs["vibration"], BIND.inputs["color"]
+CRUISE = 0.25
+
+
+def vibration_rate(peak):
+    return ramp_rate(peak, VIB.threshold_m_s2, VIB.saturation_m_s2, VIB.rate_min_hz, VIB.rate_max_hz)
+
+
+def color_rate(fraction):
+    return ramp_rate(fraction, COL.fraction_min, COL.fraction_max, COL.rate_min_hz, COL.rate_max_hz)
 
 
 def test_drive_for_rate_inverts_the_lif_transfer_function():
@@ -21,48 +34,73 @@ def test_drive_for_rate_inverts_the_lif_transfer_function():
 
 
 def test_vibration_is_silent_up_to_the_paper_threshold_and_fires_above_it():
-    assert vibration_rate(0.2, CODING) == 0.0          # flat floor
-    assert vibration_rate(4.99, CODING) == 0.0
-    assert vibration_rate(5.0, CODING) == 0.0           # "exceeds 5"
-    assert vibration_rate(5.01, CODING) >= CODING.vibration_rate_min_hz
-    assert vibration_rate(30.0, CODING) == CODING.vibration_rate_max_hz
-    assert vibration_rate(float("nan"), CODING) == 0.0
+    assert VIB.threshold_m_s2 == 5.0                     # the paper's threshold, bound in the data
+    assert vibration_rate(0.2) == 0.0          # flat floor
+    assert vibration_rate(4.99) == 0.0
+    assert vibration_rate(5.0) == 0.0           # "exceeds 5"
+    assert vibration_rate(5.01) >= VIB.rate_min_hz
+    assert vibration_rate(30.0) == VIB.rate_max_hz
+    assert vibration_rate(float("nan")) == 0.0
 
 
 def test_colour_rate_grows_with_the_red_fraction():
     fr = np.linspace(0, 1, 21)
-    r = np.array([color_rate(f, CODING) for f in fr])
-    assert np.all(r[fr <= CODING.color_fraction_min] == 0)
-    assert np.all(np.diff(r[fr > CODING.color_fraction_min]) >= 0)
-    assert r[-1] == CODING.color_rate_max_hz
+    r = np.array([color_rate(f) for f in fr])
+    assert np.all(r[fr <= COL.fraction_min] == 0)
+    assert np.all(np.diff(r[fr > COL.fraction_min]) >= 0)
+    assert r[-1] == COL.rate_max_hz
 
 
-def test_encoder_drives_grid_cells_from_the_odometry_pose():
-    enc = Encoder.from_spec(load_circuit("associative"))
-    r = enc.rates((0.7, 0.0), vibration_peak=0.3, color_fraction=0.0)
+def test_encoder_drives_grid_cells_from_the_pose_and_the_bound_inputs():
+    spec = load_circuit("associative")
+    enc = Encoder.from_bindings(spec, BIND)
+    iv, ic = spec.index("vibration"), spec.index("color")
+    r = enc.rates((0.7, 0.0), vibration_peak=0.3, color_fractions={"red": 0.0})
     # grid_1..3 share a firing centre at (0.7, 0): all at their peak rate there
-    assert np.allclose(r[enc.grid_idx[1:]], CODING.grid_rate_max_hz, rtol=1e-3)  # phases to 4 decimals
-    assert r[enc.vibration_idx] == 0 and r[enc.color_idx] == 0
-    assert enc.rates((0.7, 0.0), 9.0, 0.0, vibration_on=False)[enc.vibration_idx] == 0
+    assert np.allclose(r[enc.grid_idx[1:]], BIND.inputs["grid_1"].rate_max_hz, rtol=1e-3)  # phases to 4 decimals
+    assert r[iv] == 0 and r[ic] == 0
+    assert enc.rates((0.7, 0.0), 9.0, {}, vibration_on=False)[iv] == 0
+    assert enc.rates((0.7, 0.0), 9.0, {})[iv] > 0
+    assert enc.rates((0.0, 0.0), 0.0, {"red": 0.5, "blue": 0.9})[ic] == color_rate(0.5)  # only its colour
+
+
+def test_bindings_refuse_keys_of_another_channel_and_unknown_neurons(tmp_path):
+    from snn_rat.core.config import ConfigError
+
+    with pytest.raises(ConfigError, match=r"bindings.inputs.vibration.color is not a key of a 'vibration' input"):
+        load_bindings("associative", ("bindings.inputs.vibration.color=red",))
+    src = load_bindings.__globals__["resolve"]("associative", "experiments/bindings").read_text()
+    (tmp_path / "b.toml").write_text(src.replace("fraction_min = 0.15", ""))
+    with pytest.raises(ConfigError, match=r"b.toml: bindings.inputs.color.fraction_min is required"):
+        load_bindings(tmp_path / "b.toml")
+    bad = load_bindings("associative", ('bindings.inputs.whisker={channel="vibration", threshold_m_s2=5.0, '
+                                        'saturation_m_s2=9.0, rate_min_hz=10.0, rate_max_hz=20.0}',))
+    with pytest.raises(ConfigError, match="bindings.inputs.whisker names no neuron"):
+        bad.check_circuit(load_circuit("associative"), "test")
+    placed = load_bindings("associative", ('bindings.inputs.place_0={channel="color", color="red", '
+                                           'fraction_min=0.1, fraction_max=0.5, rate_min_hz=10.0, rate_max_hz=20.0}',))
+    with pytest.raises(ConfigError, match="place_0 is driven by synapses"):
+        placed.check_circuit(load_circuit("associative"), "test")
 
 
 def test_brian2_neuron_fires_at_the_coded_rate():
     import brian2 as b2
 
-    from snn_rat.circuit.brian import BrianCircuit
+    from snn_rat.backends.brian2 import Brian2Backend
 
     spec = load_circuit("associative")
-    circ = BrianCircuit(spec)
-    enc = Encoder.from_spec(spec)
+    before = b2.prefs.codegen.target
+    circ = Brian2Backend(spec)
+    enc = Encoder.from_bindings(spec, BIND)
     target = np.zeros(len(spec.neurons))
-    target[enc.color_idx] = 50.0
+    target[spec.index("color")] = 50.0
     target[enc.grid_idx[0]] = 20.0
-    circ.drive(enc.drives(target))
+    circ.set_drives(enc.drives(target))
     spikes = circ.run(2.0)
-    for k in (enc.color_idx, enc.grid_idx[0]):
+    for k in (spec.index("color"), enc.grid_idx[0]):
         measured = np.sum(spikes.i == k) / 2.0
         assert measured == pytest.approx(target[k], rel=0.06)  # 1 ms time grid
-    assert b2.prefs.codegen.target == "cython"
+    assert b2.prefs.codegen.target == before  # the backend restores Brian2's preferences
 
 
 def test_wheels_and_avoidance_turn_away_from_the_cue():
@@ -73,17 +111,17 @@ def test_wheels_and_avoidance_turn_away_from_the_cue():
     angles = np.radians(np.arange(-135, 136))
     far = np.full(angles.shape, 2.0)
     # red seen to the left (bearing > 0): a colour-triggered turn goes right (clockwise)
-    st, v, w, ev = bh.step(bh.BehaviourState(), 1, 0, 3, math.radians(10), bh.wall_steer(angles, far, spec), 0.05, spec, rng)
+    st, v, w, ev = bh.step(bh.BehaviourState(), 1, 0, 3, math.radians(10), wall_steer(angles, far, spec.wall_sector_deg), 0.05, spec, rng, CRUISE)
     assert ev.cause == "color" and st.mode == "turn" and w < 0 and v == 0
     # a bump: back off first
-    st, v, w, ev = bh.step(bh.BehaviourState(), 2, 1, 0, math.nan, bh.wall_steer(angles, far, spec), 0.05, spec, rng)
+    st, v, w, ev = bh.step(bh.BehaviourState(), 2, 1, 0, math.nan, wall_steer(angles, far, spec.wall_sector_deg), 0.05, spec, rng, CRUISE)
     assert ev.cause == "vibration" and st.mode == "backup" and v < 0
     # no motion spike: explore at cruise speed
-    st, v, w, ev = bh.step(bh.BehaviourState(), 0, 0, 0, math.nan, bh.wall_steer(angles, far, spec), 0.05, spec, rng)
-    assert ev is None and v == spec.cruise_speed_m_s
+    st, v, w, ev = bh.step(bh.BehaviourState(), 0, 0, 0, math.nan, wall_steer(angles, far, spec.wall_sector_deg), 0.05, spec, rng, CRUISE)
+    assert ev is None and v == CRUISE
     # a wall ahead: slow down and steer to the open side
     near = far.copy()
     near[np.abs(angles) < np.radians(40)] = 0.2
     near[angles > np.radians(40)] = 0.5
-    st, v, w, ev = bh.step(bh.BehaviourState(), 0, 0, 0, math.nan, bh.wall_steer(angles, near, spec), 0.05, spec, rng)
-    assert v < spec.cruise_speed_m_s and w < 0  # more room on the right
+    st, v, w, ev = bh.step(bh.BehaviourState(), 0, 0, 0, math.nan, wall_steer(angles, near, spec.wall_sector_deg), 0.05, spec, rng, CRUISE)
+    assert v < CRUISE and w < 0  # more room on the right

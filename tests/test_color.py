@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from snn_rat.world.color import color_mask, detect_colors
+from snn_rat.perception.color import color_mask, detect_colors
 
 
 def frame(h=48, w=64, rgb=(128, 128, 128)):

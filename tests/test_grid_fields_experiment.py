@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from snn_rat import record
+from snn_rat.results import store as record
 from snn_rat.cli import main
 from snn_rat.experiment import load_experiment, run_experiment
 

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from snn_rat import seeding
+from snn_rat.core import seeding
 from snn_rat.analysis import square_edges
 from snn_rat.spatial import RandomWalkSpec, path_stats, random_walk
 

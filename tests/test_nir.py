@@ -5,10 +5,10 @@ import nir
 import numpy as np
 import pytest
 
-from snn_rat import record
-from snn_rat.circuit.nir import decode_metadata, read, run_snapshot, to_nir, write
-from snn_rat.circuit.quantize import quantize, quantize_spec_weights
-from snn_rat.circuit.spec import load_circuit
+from snn_rat.results import store as record
+from snn_rat.export.nir import decode_metadata, read, run_snapshot, to_nir, write
+from snn_rat.model.quantize import quantize, quantize_spec_weights
+from snn_rat.model.circuit import load_circuit
 from snn_rat.cli import main
 from snn_rat.experiment import run_experiment
 

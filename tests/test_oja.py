@@ -4,9 +4,9 @@ import brian2 as b2
 import numpy as np
 import pytest
 
-from snn_rat import seeding
-from snn_rat.circuit.brian import OJA_ON_POST, ON_PRE_TRACE, SYNAPSE_MODEL
-from snn_rat.circuit.oja import fixed_point, oja_rate, oja_spikes
+from snn_rat.core import seeding
+from snn_rat.backends.brian2 import OJA_ON_POST, ON_PRE_TRACE, SYNAPSE_MODEL
+from snn_rat.model.oja import fixed_point, oja_rate, oja_spikes
 
 DT = 1e-4  # fine enough that spike times on the grid barely differ from the prescribed ones
 ETA, TAU = 2e-4, 0.2

@@ -6,7 +6,7 @@ from pathlib import Path
 import pytest
 
 import snn_rat
-from snn_rat.resources import data_dir, resolve
+from snn_rat.core.resources import data_dir, resolve
 
 PKG = Path(snn_rat.__file__).resolve().parent
 
@@ -64,7 +64,7 @@ def test_package_import_is_light():
     import subprocess
     import sys
 
-    code = ("import sys, snn_rat, snn_rat.cli, snn_rat.config, snn_rat.world.spec; "
+    code = ("import sys, snn_rat, snn_rat.cli, snn_rat.config, snn_rat.worlds.pybullet.spec; "
             "print(sorted(m for m in ('brian2','pybullet','cv2','matplotlib') if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"

@@ -10,9 +10,9 @@ import pytest
 pytest.importorskip("torch", reason="torch is not installed: pip install '.[hardware]' to run the snnTorch replay")
 pytest.importorskip("snntorch", reason="snnTorch is not installed: pip install '.[hardware]' to run the replay")
 
-from snn_rat import record  # noqa: E402
-from snn_rat.circuit.nir import read, run_snapshot, to_nir, write  # noqa: E402
-from snn_rat.circuit.snntorch_replay import replay_run_phase  # noqa: E402
+from snn_rat.results import store as record  # noqa: E402
+from snn_rat.export.nir import read, run_snapshot, to_nir, write  # noqa: E402
+from snn_rat.backends.snntorch_replay import replay_run_phase  # noqa: E402
 from snn_rat.experiment import run_experiment  # noqa: E402
 
 

@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 from conftest import drive, pose
-from snn_rat.world.bodies import link_pose
-from snn_rat.world.sensors import vibration
+from snn_rat.worlds.pybullet.spec import load_arena
+from snn_rat.worlds.pybullet.bodies import link_pose
+from snn_rat.worlds.observation import vibration
 
 THRESHOLD = 5.0  # the paper's vibration threshold, m/s^2
 
@@ -150,7 +151,7 @@ def test_sensors_keep_their_own_periods(make_world):
     first = world.reset(0)
     a = world.step(0.1, 0.1)
     b = world.step(0.1, 0.1)
-    assert a.lidar is first.lidar and a.camera is first.camera  # 10 Hz: not due on tick 1
+    assert a.lidar is first.lidar and a.camera.frame is first.camera.frame  # 10 Hz: not due on tick 1
     assert b.lidar.t == pytest.approx(0.1) and b.camera.t == pytest.approx(0.1)
     assert a.imu.t.size == 10 and np.allclose(np.diff(a.imu.t), 0.005)
     assert a.t == pytest.approx(0.05) and b.tick == 2
@@ -201,3 +202,47 @@ def test_step_before_reset_and_bad_commands_fail_clearly(make_world):
     world.reset(0)
     with pytest.raises(ValueError, match="finite"):
         world.step(float("nan"), 0.0)
+
+
+def test_check_world_passes_in_process_and_in_its_own_process(robot):
+    """The World protocol's conformance check, on both pybullet worlds."""
+    from snn_rat.worlds import check_world
+    from snn_rat.worlds.pybullet.factory import make_world
+
+    arena = load_arena("open_field", ("arena.bumpers_enabled=false",))
+    reports = []
+    for parallel in (False, True):
+        world = make_world(arena, robot[0], robot[1], parallel=parallel)
+        try:
+            reports.append(check_world(world, seed=2))
+        finally:
+            world.close()
+    assert reports[0] == reports[1]
+    assert reports[0]["imu_samples_per_tick"] == 10 and reports[0]["lidar_rays"] == 271
+
+
+def test_check_world_catches_a_world_that_breaks_the_protocol(make_world):
+    """A world whose LiDAR ignores its period, or that forgets its seed, fails the check."""
+    from snn_rat.worlds import check_world
+
+    world = make_world().world
+    world.lidar_every = 1  # a scan every tick, though the spec says every other one
+    with pytest.raises(AssertionError, match="lidar reading from"):
+        check_world(world)
+    world.lidar_every = 2
+    real_reset = world.reset
+    calls = []
+
+    def forgetful(seed, options=None):
+        calls.append(seed)
+        return real_reset(seed + len(calls), options)  # a new seed every episode
+
+    world.reset = forgetful
+    with pytest.raises(AssertionError, match="not deterministic"):
+        check_world(world)
+
+
+def test_reset_refuses_unknown_options(make_world):
+    world = make_world().world
+    with pytest.raises(ValueError, match="unknown reset option"):
+        world.reset(0, {"bumper": False})

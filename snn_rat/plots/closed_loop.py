@@ -1,4 +1,4 @@
-"""Figures of a closed-loop run (``associative_learning`` kind), from saved data only."""
+"""Figures of a closed-loop run (``closed_loop`` kind), from the typed run result only."""
 
 from __future__ import annotations
 
@@ -9,16 +9,19 @@ import numpy as np
 from matplotlib.patches import Polygon
 
 from ..analysis.behaviour import onsets
-from ..record import Run
-from ..world.spec import ArenaSpec
+from ..results.store import Run
+from ..worlds.pybullet.spec import ArenaSpec
 from .common import save_all
-from .world import VIBRATION_THRESHOLD, _arena, draw_arena
+from .world import draw_arena, run_arena, vibration_threshold
 
 CAUSE_STYLE = {"vibration": dict(marker="^", color="darkorange", label="avoidance: vibration"),
                "color": dict(marker="o", color="red", label="avoidance: colour"),
                "other": dict(marker="x", color="0.3", label="avoidance: other")}
-def _phase_cfg(run: Run, name: str) -> dict:
-    return run.config.get("experiment", {}).get("phases", {}).get(name, {})
+
+
+def _color_inputs(run: Run) -> list[dict]:
+    """The colour inputs of the run's bindings (colour name, fraction threshold)."""
+    return [b for b in run.config.get("bindings", {}).get("inputs", {}).values() if b.get("channel") == "color"]
 
 
 def _zone(ax, arena: ArenaSpec) -> None:
@@ -31,11 +34,11 @@ def _zone(ax, arena: ArenaSpec) -> None:
 def plot_trajectory(run: Run, phase: str, ax=None, title: str | None = None):
     """One phase's path over the arena, avoidance onsets marked by cause."""
     ax = ax or plt.subplots(figsize=(5, 5))[1]
-    arena = _arena(run)
+    arena = run_arena(run)
     d = run.phase(phase)
-    draw_arena(ax, arena, bumpers=bool(_phase_cfg(run, phase).get("bumpers", True)))
+    draw_arena(ax, arena, bumpers=bool(run.phase_config(phase).get("bumpers", True)))
     _zone(ax, arena)
-    ax.plot(d["tick_x"], d["tick_y"], color="k", lw=0.7, label="path (true)")
+    ax.plot(d.stream("x"), d.stream("y"), color="k", lw=0.7, label="path (true)")
     for cause, style in CAUSE_STYLE.items():
         ev = [e for e in run.events if e["phase"] == phase and e["cause"] == cause]
         if ev:
@@ -62,25 +65,25 @@ def plot_trajectories(run: Run, fig=None):
 
 def _window(run: Run, phase: str, length_s: float = 30.0) -> tuple[float, float]:
     d = run.phase(phase)
-    t = d["tick_t"]
-    bumps = np.flatnonzero(d["tick_bumper_contact"] > 0)
+    t = d.t
+    bumps = np.flatnonzero(d.stream("bumper_contact") > 0)
     dur = float(t[-1]) if len(t) else 0.0
     start = max(0.0, float(t[bumps[0]]) - 8.0) if bumps.size else 0.0
     return start, min(dur, start + length_s)
 
 
 def plot_raster(run: Run, phase: str | None = None, fig=None, window: tuple[float, float] | None = None):
-    """Spike raster of every neuron by name, with the vibration and red-fraction traces
-    under it on the same time axis."""
+    """Spike raster of every neuron by name, with the vibration and colour-fraction traces
+    under it on the same time axis, and the thresholds the run's bindings used."""
     phase = phase or run.phases[0]
     d = run.phase(phase)
-    names = [str(n) for n in d["neuron_names"]]
+    names = d.names
     lo, hi = window or _window(run, phase)
     fig = fig or plt.figure(figsize=(12, 7))
     ax, av, ac = fig.subplots(3, 1, sharex=True, gridspec_kw={"height_ratios": [3, 1, 1]})
-    sel = (d["spike_t"] >= lo) & (d["spike_t"] <= hi)
-    ax.scatter(d["spike_t"][sel], d["spike_i"][sel], marker="|", s=40, lw=0.9,
-               c=[_neuron_color(names[i]) for i in d["spike_i"][sel]])
+    for row, (name, times) in enumerate(d.spike_trains().items()):
+        times = times[(times >= lo) & (times <= hi)]
+        ax.scatter(times, np.full(times.size, row), marker="|", s=40, lw=0.9, color=_neuron_color(name))
     ax.set_yticks(range(len(names)))
     ax.set_yticklabels(names)
     ax.set_ylim(-0.7, len(names) - 0.3)
@@ -92,18 +95,26 @@ def plot_raster(run: Run, phase: str | None = None, fig=None, window: tuple[floa
                  fontsize=9)
     m = (d["imu_t"] >= lo) & (d["imu_t"] <= hi)
     av.plot(d["imu_t"][m], d["imu_vibration"][m], lw=0.6, color="tab:blue")
-    av.axhline(VIBRATION_THRESHOLD, color="red", ls="--", lw=0.8)
-    av.set_ylabel("vibration\n(m/s$^2$)")
-    tk = (d["tick_t"] >= lo) & (d["tick_t"] <= hi)
-    ac.plot(d["tick_t"][tk], d["tick_red_fraction"][tk], color="red", lw=0.9)
-    fmin = run.config.get("circuit", {}).get("coding", {}).get("color_fraction_min")
-    if fmin is not None:
-        ac.axhline(fmin, color="0.4", ls="--", lw=0.8)
-    ac.set_ylabel("red\nfraction")
+    thr = vibration_threshold(run)
+    if thr is not None:
+        av.axhline(thr, color="red", ls="--", lw=0.8)
+    av.set_ylabel(f"vibration\n({run.unit('imu_vibration') if run.schema else 'm/s^2'})")
+    tk = (d.t >= lo) & (d.t <= hi)
+    for b in _color_inputs(run):
+        c = b["color"]
+        ac.plot(d.t[tk], d.stream(f"{c}_fraction")[tk], color=_plot_color(c), lw=0.9, label=f"{c} fraction")
+        ac.axhline(b["fraction_min"], color=_plot_color(c), ls="--", lw=0.8, alpha=0.6)
+    ac.set_ylabel("colour\nfraction")
     ac.set_ylim(0, 1)
     ac.set_xlabel("time in phase (s)")
     fig.tight_layout()
     return fig
+
+
+def _plot_color(color: str):
+    from .world import COLORS_RGBA
+
+    return COLORS_RGBA.get(color, (0.4, 0.4, 0.4, 1.0))[:3]
 
 
 def _neuron_color(name: str):
@@ -115,27 +126,32 @@ def _neuron_color(name: str):
 
 
 def plot_weight(run: Run, ax=None):
-    """The colour-to-motion weight over time, bumper contacts and avoidances marked."""
+    """Every plastic weight over time, bumper contacts and colour avoidances marked."""
     ax = ax or plt.subplots(figsize=(11, 3.8))[1]
     offsets = run.phase_offsets()
+    labels = [f"{p['pre']}->{p['post']}" for p in run.config.get("circuit", {}).get("plastic", [])]
+    styles = ["k", "tab:blue", "tab:green", "tab:purple"]
     for ph in run.phases:
         d = run.phase(ph)
         offset = offsets[ph]
-        t = d["tick_t"] + offset
-        ax.plot(t, d["tick_weight"], color="k", lw=1.2)
-        bumps = onsets(d["tick_bumper_contact"] > 0)
-        ax.plot(t[bumps], np.full(bumps.size, np.nanmin(d["tick_weight"]) if len(t) else 0), "|",
+        t = d.t + offset
+        w = d.stream("plastic_weights")
+        for j, lab in enumerate(labels):
+            ax.plot(t, w[:, j], color=styles[j % len(styles)], lw=1.2,
+                    label=f"weight {lab}" if ph == run.phases[0] else None)
+        low = float(np.nanmin(w)) if w.size else 0.0
+        bumps = onsets(d.stream("bumper_contact") > 0)
+        ax.plot(t[bumps], np.full(bumps.size, low), "|",
                 color="goldenrod", ms=14, mew=1.5, label="bumper contact" if ph == run.phases[0] else None)
         for e in run.events:
-            if e["phase"] == ph and e["cause"] == "color":
-                ax.plot(e["t"] + offset, np.interp(e["t"], d["tick_t"], d["tick_weight"]), "o", color="red", ms=3)
+            if e["phase"] == ph and e["cause"] == "color" and w.shape[1]:
+                ax.plot(e["t"] + offset, np.interp(e["t"], d.t, w[:, 0]), "o", color="red", ms=3)
         ax.axvline(offset, color="0.6", lw=0.8)
         ax.text(offset + 3, 0.97, ph, fontsize=8, va="top", color="0.3",
                 transform=ax.get_xaxis_transform())
     ax.set_xlabel("time (s), phases one after another")
-    ax.set_ylabel("weight color -> motion")
-    ax.set_title("Synaptic weight from the colour neuron to the motion neuron (Oja's rule): one step per exposure",
-                 fontsize=9)
+    ax.set_ylabel("plastic weight (jump of v)")
+    ax.set_title("Plastic synaptic weights (Oja's rule): one step per exposure", fontsize=9)
     ax.plot([], [], "o", color="red", ms=3, label="avoidance: colour")
     ax.legend(fontsize=8, loc="center right")
     return ax
@@ -148,16 +164,15 @@ def plot_spatial_firing(run: Run, fig=None, neurons=("grid_0", "grid_3", "place_
     dt = 0.05
     for ph in run.phases:
         d = run.phase(ph)
-        if len(d["tick_t"]) < 2:
+        if len(d.t) < 2:
             continue
-        dt = float(d["tick_t"][1] - d["tick_t"][0])
-        xs.append(d["tick_odom_x"])
-        ys.append(d["tick_odom_y"])
-        names = [str(n) for n in d["neuron_names"]]
+        dt = float(d.t[1] - d.t[0])
+        xs.append(d.stream("odom_x"))
+        ys.append(d.stream("odom_y"))
         for n in neurons:
-            counts[n].append(d["tick_counts"][:, names.index(n)] if n in names else np.zeros(len(d["tick_t"])))
+            counts[n].append(d.column("counts", n) if n in d.names else np.zeros(len(d.t)))
     x, y = np.concatenate(xs), np.concatenate(ys)
-    arena = _arena(run)
+    arena = run_arena(run)
     fig = fig or plt.figure(figsize=(3.8 * len(fractions), 3.7 * len(neurons)))
     axs = np.atleast_2d(fig.subplots(len(neurons), len(fractions)))
     box = np.ones(5) / 5  # 250 ms window: a 40 Hz cell fires only 2 spikes in one tick

@@ -7,7 +7,7 @@ from typing import Callable
 
 import matplotlib.pyplot as plt
 
-from ..record import Run
+from ..results.store import Run
 
 
 def save_all(run: Run, figures: dict[str, Callable], dpi: int = 110) -> list[Path]:

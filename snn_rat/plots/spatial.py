@@ -10,7 +10,7 @@ import numpy as np
 from matplotlib.patches import Circle
 
 from ..analysis import autocorrelogram
-from ..record import Run
+from ..results.store import Run
 from .common import save_all
 
 CMAP = "jet"  # the colour map grid-cell papers use for rate maps

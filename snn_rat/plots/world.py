@@ -17,15 +17,22 @@ import numpy as np  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.patches import Polygon  # noqa: E402
 
-from ..config import build  # noqa: E402
-from ..record import Run  # noqa: E402
-from ..world.spec import COLORS_RGBA, ArenaSpec  # noqa: E402
-
-VIBRATION_THRESHOLD = 5.0  # m/s^2, the paper's threshold
+from ..core.config import build  # noqa: E402
+from ..results.store import Run  # noqa: E402
+from ..worlds.pybullet.spec import COLORS_RGBA, ArenaSpec  # noqa: E402
 
 
-def _arena(run: Run) -> ArenaSpec:
+def run_arena(run: Run) -> ArenaSpec:
+    """The arena the run used, from its resolved config."""
     return build(ArenaSpec, run.config["arena"], str(run.path / "config.json"), "arena")
+
+
+def vibration_threshold(run: Run) -> float | None:
+    """The vibration input's threshold (m/s^2) the run used, from its resolved bindings."""
+    for b in run.config.get("bindings", {}).get("inputs", {}).values():
+        if b.get("channel") == "vibration":
+            return float(b["threshold_m_s2"])
+    return None
 
 
 def _rgb(name: str):
@@ -66,7 +73,7 @@ def plot_world_top(run: Run, ax=None):
     """Top view of the arena with the true and the odometry path."""
     ax = ax or plt.subplots(figsize=(6, 6))[1]
     d = run["world"]
-    draw_arena(ax, _arena(run))
+    draw_arena(ax, run_arena(run))
     ax.plot(d["tick_x"], d["tick_y"], color="tab:blue", lw=1.5, label="true path", zorder=3)
     ax.plot(d["tick_odom_x"], d["tick_odom_y"], color="tab:green", lw=1.2, ls="--",
             label="odometry", zorder=4)
@@ -81,7 +88,7 @@ def plot_lidar_views(run: Run, fig=None, moments: int = 4):
     """LiDAR scans (red points) and the odometry path (green) at a few moments, as in Rviz."""
     d = run["world"]
     fig = fig or plt.figure(figsize=(3.4 * moments, 3.6))
-    arena = _arena(run)
+    arena = run_arena(run)
     t_scan = d["lidar_t"]
     idx = np.linspace(0, len(t_scan) - 1, moments).round().astype(int)
     ang = d["lidar_angles"]
@@ -129,12 +136,14 @@ def plot_vibration(run: Run, ax=None):
         ax.axvspan(a, b, color="tab:purple", alpha=0.25, lw=0, label="wall contact" if k == 0 else None)
     ax.plot(d["imu_t"], d["imu_vibration"], color="tab:blue", lw=0.8,
             label=r"$a=\sqrt{x^2+y^2+(z-g)^2}$")
-    ax.axhline(VIBRATION_THRESHOLD, color="red", ls="--", lw=1, label="threshold 5")
+    thr = vibration_threshold(run)
+    if thr is not None:
+        ax.axhline(thr, color="red", ls="--", lw=1, label=f"threshold {thr:g}")
     ax.set_xlabel("time (s)")
     ax.set_ylabel("vibration (m/s$^2$)")
     ax.set_yscale("symlog", linthresh=1.0)
     peak = float(np.max(d["imu_vibration"])) if len(d["imu_vibration"]) else 0.0
-    ax.set_ylim(0.0, max(2 * VIBRATION_THRESHOLD, 1.6 * peak))
+    ax.set_ylim(0.0, max(2 * thr if thr else 1.0, 1.6 * peak))
     ax.set_title("Acceleration collected by the robot: bumper crossings exceed the threshold")
     ax.legend(loc="upper right", fontsize=8, ncol=2)
     return ax

@@ -1,0 +1,61 @@
+"""Neural backends behind one protocol; the loop never names a simulator.
+
+A backend is built from a :class:`~snn_rat.model.circuit.CircuitSpec`, then for each
+phase: ``reset(weights, learning)``; ``run(duration_s, tick, tick_period_s)`` simulates
+the phase in one go, calling ``tick(t_s)`` at the start of every control period, inside
+which the loop reads ``take_spike_counts()`` (spikes of each neuron since the last call)
+and writes ``set_drives(values)``.  ``weights()`` gives every synapse's weight in spec
+order, ``plastic_weights()`` those of the ``[[plastic]]`` synapses, ``snapshot()`` the
+full state (membranes, traces, weights) as arrays.  ``run`` returns the phase's spikes.
+
+Backends: ``brian2`` (:mod:`snn_rat.backends.brian2`, the only module importing brian2).
+"""
+
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass
+from typing import Callable, Protocol, runtime_checkable
+
+import numpy as np
+
+BACKENDS = {"brian2": "snn_rat.backends.brian2:Brian2Backend"}
+
+
+@dataclass
+class SpikeTrains:
+    """Spikes of one run: neuron indices and times (s, from the start of the run)."""
+
+    i: np.ndarray
+    t: np.ndarray
+
+
+@runtime_checkable
+class Backend(Protocol):
+    dt_s: float
+    names: tuple[str, ...]
+
+    def reset(self, weights: np.ndarray | None = None, learning: bool = False) -> None: ...
+
+    def run(self, duration_s: float, tick: Callable[[float], None] | None = None,
+            tick_period_s: float | None = None) -> SpikeTrains: ...
+
+    def take_spike_counts(self) -> np.ndarray: ...
+
+    def set_drives(self, values: np.ndarray) -> None: ...
+
+    def weights(self) -> np.ndarray: ...
+
+    def plastic_weights(self) -> np.ndarray: ...
+
+    def snapshot(self) -> dict[str, np.ndarray]: ...
+
+
+def make_backend(name: str, spec, *, dt_s: float | None = None, **options) -> Backend:
+    """Build backend ``name`` (a key of :data:`BACKENDS`) for ``spec``."""
+    try:
+        target = BACKENDS[name]
+    except KeyError:
+        raise ValueError(f"unknown backend {name!r}; known: {', '.join(sorted(BACKENDS))}") from None
+    module, _, cls = target.partition(":")
+    return getattr(importlib.import_module(module), cls)(spec, dt_s=dt_s, **options)

@@ -1,0 +1,214 @@
+"""The Brian2 backend: the circuit spec as one explicit ``brian2.Network`` (runtime mode).
+
+The only module of the package that imports brian2.  One ``Network.run()`` per phase, the
+loop's tick a ``NetworkOperation`` on the control clock: a ``run()`` per tick would cost
+70-120 ms of set-up each and make the loop slower than real time.  Brian2's preferences
+are process-wide; the backend sets the code-generation target only while it builds or
+runs and restores the previous value afterwards, and it changes no random state (the
+circuit draws no random numbers).
+
+
+All neurons live in one ``NeuronGroup`` and all synapses in one ``Synapses`` object (each
+object costs a fixed overhead per time step, whatever its size), indexed by the spec's
+names.  Inputs are written through raw arrays (:meth:`BrianCircuit.drive`), never through
+unit-checked attribute writes, because the tick writes them 20 times per simulated
+second.
+
+Schedule within a step: state update, threshold, reset, synaptic effects (``on_pre``
+before ``on_post``).  The reset is moved before the synapses (Brian2's default puts it
+after them, so a jump arriving in the step its target fires would be wiped); a zero
+``delay_s`` still reaches the target one step after the presynaptic spike (it is added
+after the target's state update and threshold).  Refractoriness holds ``v`` (no leak, no
+threshold) for ``refractory_s`` after a spike; jumps arriving then still add to ``v``.
+"""
+
+from __future__ import annotations
+
+from contextlib import contextmanager
+from typing import Callable
+
+import brian2 as b2
+import numpy as np
+
+from ..model.circuit import CircuitSpec
+from . import SpikeTrains
+
+LIF_EQUATIONS = """
+dv/dt = (v_rest - v + I) / tau_m : 1 (unless refractory)
+I : 1
+tau_m : second (constant)
+t_ref : second (constant)
+v_rest : 1 (constant)
+v_th : 1 (constant)
+v_reset : 1 (constant)
+nspk : 1
+"""
+
+SYNAPSE_MODEL = """
+w : 1
+plastic : 1 (constant)
+eta : 1 (constant)
+w_min : 1 (constant)
+w_max : 1 (constant)
+taux : second (constant)
+tauy : second (constant)
+learning : 1 (shared)
+dx/dt = -x / taux : 1 (event-driven)
+dy/dt = -y / tauy : 1 (event-driven)
+"""
+# Oja in spike form (snn_rat.model.oja): on a post spike, before its own trace increment
+OJA_ON_POST = """
+w = w + learning * plastic * (clip(w + eta * (x - y * w), w_min, w_max) - w)
+y += 1
+"""
+ON_PRE_TRACE = "x += 1"
+
+
+@contextmanager
+def _codegen(target: str):
+    """Brian2's code-generation target for the duration of the block, then the old one."""
+    old = b2.prefs.codegen.target
+    b2.prefs.codegen.target = target
+    try:
+        yield
+    finally:
+        b2.prefs.codegen.target = old
+
+
+class Brian2Backend:
+    """Owns the Brian2 network of a :class:`~snn_rat.model.circuit.CircuitSpec` (the
+    :class:`~snn_rat.backends.Backend` protocol).
+
+    ``tick_period_s`` fixes the clock of the tick's ``NetworkOperation``; the function it
+    calls is the one handed to :meth:`run`.
+    """
+
+    def __init__(self, spec: CircuitSpec, *, dt_s: float | None = None, tick_period_s: float = 0.05,
+                 codegen: str = "cython"):
+        self.codegen = codegen
+        with _codegen(codegen):
+            self._build(spec, dt_s, tick_period_s)
+
+    def _build(self, spec: CircuitSpec, dt_s: float | None, tick_period_s: float) -> None:
+        self.spec = spec
+        self.names = spec.names
+        self.tick_period_s = tick_period_s
+        self.dt_s = spec.dt_s if dt_s is None else dt_s
+        dt = self.dt_s * b2.second
+        n = len(spec.neurons)
+        self.index = {name: k for k, name in enumerate(spec.names)}
+        self.G = b2.NeuronGroup(n, LIF_EQUATIONS, threshold="v > v_th", reset="v = v_reset\nnspk += 1",
+                                refractory="t_ref", method="exact", dt=dt, name="neurons")
+        # reset right after the threshold, before this step's synaptic inputs arrive: an
+        # input in the step a neuron fires then counts towards the next spike instead of
+        # being wiped by the reset (Brian2's default puts resets after synapses)
+        self.G.resetter["spike"].when = "thresholds"
+        self.G.resetter["spike"].order = 1
+        lif = [nrn.lif(spec.lif) for nrn in spec.neurons]
+        self.G.tau_m = np.array([p.tau_m_s for p in lif]) * b2.second
+        self.G.t_ref = np.array([p.refractory_s for p in lif]) * b2.second
+        self.G.v_rest = np.array([p.v_rest for p in lif])
+        self.G.v_th = np.array([p.v_threshold for p in lif])
+        self.G.v_reset = np.array([p.v_reset for p in lif])
+        self.G.v = self.G.v_rest
+
+        self.S = b2.Synapses(self.G, self.G, SYNAPSE_MODEL, on_pre=f"v_post += w\n{ON_PRE_TRACE}",
+                             on_post=OJA_ON_POST, dt=dt, name="synapses")
+        pre = np.array([self.index[s.pre] for s in spec.synapses], dtype=int)
+        post = np.array([self.index[s.post] for s in spec.synapses], dtype=int)
+        self.S.connect(i=pre, j=post)
+        # Brian2 may order synapses differently from the spec: map spec order -> synapse index
+        si, sj = np.asarray(self.S.i[:]), np.asarray(self.S.j[:])
+        self.syn_index = np.array([int(np.flatnonzero((si == a) & (sj == b))[0]) for a, b in zip(pre, post)])
+        self.S.delay[self.syn_index] = np.array([s.delay_s for s in spec.synapses]) * b2.second
+        self.S.w_min = -np.inf
+        self.S.w_max = np.inf
+        self.S.taux = 1 * b2.second
+        self.S.tauy = 1 * b2.second
+        self.plastic = spec.plastic_indices()
+        for p, i in zip(spec.plastic, self.plastic):
+            k = int(self.syn_index[i])
+            self.S.plastic[k] = 1
+            self.S.eta[k] = p.eta
+            self.S.w_min[k] = p.w_min
+            self.S.w_max[k] = p.w_max
+            self.S.taux[k] = p.tau_pre_s * b2.second
+            self.S.tauy[k] = p.tau_post_s * b2.second
+        self._plastic_k = self.syn_index[self.plastic] if self.plastic else np.zeros(0, dtype=int)
+        self.spikes = b2.SpikeMonitor(self.G, name="spikes")
+        self._tick: Callable[[float], None] | None = None
+        self.op = b2.NetworkOperation(self._on_tick, dt=tick_period_s * b2.second, when="start", name="tick")
+        self.net = b2.Network(self.G, self.S, self.spikes, self.op)
+        # raw views: writes to these arrays reach the simulation without unit checks
+        self._I = self.G.variables["I"].get_value()
+        self._nspk = self.G.variables["nspk"].get_value()
+        self._w = self.S.variables["w"].get_value()
+        self.reset(weights=None, learning=False)
+
+    def _on_tick(self) -> None:
+        if self._tick is not None:
+            self._tick(self.t)
+
+    # ------------------------------------------------------------------ state
+
+    def reset(self, weights: np.ndarray | None = None, learning: bool = False) -> None:
+        """Membrane at rest, traces and counters at zero, drives off; ``weights`` in spec
+        order (the circuit file's by default)."""
+        self.G.v = self.G.v_rest
+        self._I[:] = 0.0
+        self._nspk[:] = 0.0
+        self.S.x = 0
+        self.S.y = 0
+        w = np.array([s.weight for s in self.spec.synapses]) if weights is None else np.asarray(weights, float)
+        self._w[self.syn_index] = w
+        self.S.learning = 1.0 if learning else 0.0
+
+    def set_drives(self, values: np.ndarray) -> None:
+        """Set every neuron's drive ``I`` (raw write, spec order)."""
+        self._I[:] = values
+
+    def take_spike_counts(self) -> np.ndarray:
+        """Spikes of each neuron since the last call (and reset the counters)."""
+        out = self._nspk.copy()
+        self._nspk[:] = 0.0
+        return out
+
+    def weights(self) -> np.ndarray:
+        """Current synaptic weights in spec order."""
+        return self._w[self.syn_index].copy()
+
+    def plastic_weights(self) -> np.ndarray:
+        """Weights of the ``[[plastic]]`` synapses, in that order."""
+        return self._w[self._plastic_k]
+
+    def snapshot(self) -> dict[str, np.ndarray]:
+        """Membranes, drives, traces and weights (spec order), copied."""
+        x = np.asarray(self.S.variables["x"].get_value())
+        y = np.asarray(self.S.variables["y"].get_value())
+        return {"t_s": np.array(self.t), "v": np.asarray(self.G.variables["v"].get_value()).copy(),
+                "I": self._I.copy(), "weights": self.weights(),
+                "pre_trace": x[self.syn_index].copy(), "post_trace": y[self.syn_index].copy()}
+
+    @property
+    def t(self) -> float:
+        return float(self.net.t / b2.second)
+
+    def run(self, duration_s: float, tick: Callable[[float], None] | None = None,
+            tick_period_s: float | None = None) -> SpikeTrains:
+        """One ``Network.run`` of ``duration_s``, calling ``tick(t_s)`` at the start of
+        every control period; returns the spikes it produced (also kept in
+        :attr:`last_spikes`, which holds the spikes so far if the run is interrupted)."""
+        if tick_period_s is not None and abs(tick_period_s - self.tick_period_s) > 1e-12:
+            raise ValueError(f"this backend ticks every {self.tick_period_s} s (got {tick_period_s})")
+        n0 = self.spikes.num_spikes
+        t0 = self.t
+        self._tick = tick
+        try:
+            with _codegen(self.codegen):
+                self.net.run(duration_s * b2.second)
+        finally:
+            self._tick = None
+            i = np.asarray(self.spikes.i[n0:], dtype=int)
+            t = np.asarray(self.spikes.t[n0:] / b2.second) - t0
+            self.last_spikes = SpikeTrains(i=i, t=t)
+        return self.last_spikes

@@ -1,0 +1,157 @@
+"""Replay a saved run's sensor spikes through an exported NIR graph in snnTorch.
+
+The proof that the export is faithful: the NIR file is read back from disk, each ``LIF``
+node becomes an ``snntorch.Leaky`` neuron and each ``Linear`` node a ``torch.nn.Linear``;
+the recorded spike trains of the sensor neurons (the graph's ``Input`` nodes) are fed in,
+and the motion neuron's spikes are compared with Brian2's.  Between steps with input the
+membrane only decays (``mem * beta^gap``), so ``Leaky`` is called on input steps only.
+
+Discretisation, from the graph's metadata (NIR itself has no ``dt``): at ``dt_s``, a LIF
+leaks by ``beta = exp(-dt / tau)`` per step (the exact solution Brian2 uses); a spike is
+delivered one step after it is emitted (Brian2's hop), so a ``Linear`` weight ``W`` becomes
+the jump ``r W / tau_post``, decayed once, ``beta r W / tau_post``; ``Leaky`` resets to zero
+after a spike (``v_reset = 0``).  snnTorch's own ``import_from_nir`` (1.0.0) is not used: it
+hard-codes ``dt = 1e-4`` and hangs on graphs with several ``Input`` nodes.  snnTorch has no
+refractory period, so the circuit's (metadata ``refractory_s``) is not replayed.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import snntorch as snn
+import torch
+
+
+def _topological(graph) -> list[str]:
+    preds: dict[str, list[str]] = {k: [] for k in graph.nodes}
+    for a, b in graph.edges:
+        preds[b].append(a)
+    order, seen, active = [], set(), set()
+
+    def visit(k):
+        if k in seen:
+            return
+        if k in active:
+            raise ValueError(f"the graph has a cycle through {k!r}; this replay handles feed-forward graphs")
+        active.add(k)
+        for p in preds[k]:
+            visit(p)
+        active.discard(k)
+        seen.add(k)
+        order.append(k)
+
+    for k in graph.nodes:
+        visit(k)
+    return order, preds
+
+
+def replay(graph, inputs: dict[str, np.ndarray], n_steps: int) -> dict[str, np.ndarray]:
+    """Run ``graph`` for ``n_steps`` with ``inputs[name]`` the spike raster ``(n_steps, n)``
+    of each ``Input`` node; returns the spike raster of every LIF node."""
+    import nir
+
+    meta = graph.metadata
+    dt = float(meta["dt_s"])
+    order, preds = _topological(graph)
+    tau_of = {k: np.asarray(n.tau, float) for k, n in graph.nodes.items() if isinstance(n, nir.LIF)}
+    modules: dict[str, object] = {}
+    for k, node in graph.nodes.items():
+        if isinstance(node, nir.LIF):
+            if not np.allclose(node.v_reset, 0.0) or not np.allclose(node.v_leak, 0.0):
+                raise ValueError(f"node {k}: snnTorch's Leaky needs v_leak = v_reset = 0")
+            beta = torch.tensor(np.exp(-dt / tau_of[k]), dtype=torch.float64)
+            thr = np.unique(node.v_threshold)
+            if thr.size != 1:
+                raise ValueError(f"node {k}: snnTorch's Leaky takes one threshold per layer")
+            modules[k] = snn.Leaky(beta=beta, threshold=float(thr[0]), reset_mechanism="zero",
+                                   reset_delay=False)
+        elif isinstance(node, nir.Linear):
+            post = next(b for a, b in graph.edges if a == k)
+            post_node = graph.nodes[post]
+            scale = np.asarray(post_node.r, float) / tau_of[post] * np.exp(-dt / tau_of[post])
+            lin = torch.nn.Linear(node.weight.shape[1], node.weight.shape[0], bias=False).double()
+            lin.weight.data = torch.tensor(np.asarray(node.weight) * scale[:, None], dtype=torch.float64)
+            modules[k] = lin
+    # feed-forward graph: each node over the whole run at once, in topological order; only
+    # the neurons step through time (a Linear's output is a matrix product of its input)
+    full: dict[str, torch.Tensor] = {}
+    out: dict[str, np.ndarray] = {}
+    with torch.no_grad():
+        for k in order:
+            node = graph.nodes[k]
+            if isinstance(node, nir.Input):
+                full[k] = torch.tensor(np.asarray(inputs[k], dtype=float))
+            elif isinstance(node, nir.Linear):
+                src = full[preds[k][0]]
+                delayed = torch.zeros_like(src)
+                delayed[1:] = src[:-1]  # a spike arrives one step after it is emitted (Brian2)
+                full[k] = modules[k](delayed)
+            elif isinstance(node, nir.LIF):
+                drive = sum(full[p] for p in preds[k])
+                leaky = modules[k]
+                mem = torch.zeros(drive.shape[1], dtype=torch.float64)
+                spikes = torch.zeros_like(drive)
+                # Leaky is called on every step with input; in between, with no input and
+                # the membrane below threshold, a step only multiplies it by beta
+                active = torch.nonzero(drive.abs().sum(dim=1) > 0).flatten().tolist()
+                last = -1
+                for step in active:
+                    mem = mem * leaky.beta ** (step - last - 1)
+                    spk, mem = leaky(drive[step], mem)
+                    spikes[step] = spk
+                    last = step
+                full[k] = spikes
+                out[k] = spikes.numpy().astype(np.int8)
+            elif isinstance(node, nir.Output):
+                full[k] = full[preds[k][0]]
+            else:
+                raise ValueError(f"node {k}: {type(node).__name__} is not supported by this replay")
+    return out
+
+
+def raster_from_trains(trains: list[np.ndarray], dt: float, n_steps: int) -> np.ndarray:
+    """Spike raster ``(n_steps, len(trains))`` from spike times (s), one train per column."""
+    r = np.zeros((n_steps, len(trains)), dtype=np.int8)
+    for col, times in enumerate(trains):
+        steps = np.rint(np.asarray(times) / dt).astype(int)
+        r[steps[steps < n_steps], col] = 1
+    return r
+
+
+def compare(brian_times: np.ndarray, other_times: np.ndarray, tol_s: float = 0.002) -> dict:
+    """Spike counts and the fraction of Brian2's spikes with a match within ``tol_s``."""
+    a, b = np.sort(brian_times), np.sort(other_times)
+    if a.size and b.size:
+        j = np.clip(np.searchsorted(b, a), 1, b.size - 1) if b.size > 1 else np.zeros(a.size, int)
+        near = np.minimum(np.abs(a - b[j]), np.abs(a - b[np.maximum(j - 1, 0)]))
+        matched = float(np.mean(near <= tol_s + 1e-9))
+    else:
+        matched = 1.0 if a.size == b.size == 0 else 0.0
+    return {"brian2_spikes": int(a.size), "snntorch_spikes": int(b.size),
+            "count_ratio": (b.size / a.size) if a.size else math.nan, "matched_within_tol": matched,
+            "tol_s": tol_s}
+
+
+def replay_run_phase(graph, phase, populations: dict[str, list[str]] | None = None) -> dict:
+    """Replay one saved phase (a :class:`~snn_rat.results.store.PhaseView`) through
+    ``graph`` and compare every exported neuron's spikes with Brian2's (by name).  The
+    graph's weights must be those of the phase: a phase without plasticity, exported at
+    its weight."""
+    meta = graph.metadata
+    dt = float(meta["dt_s"])
+    pops = populations or json.loads(meta["populations"])
+    trains = phase.spike_trains()
+    t = phase.t
+    duration = float(t[-1] + (t[1] - t[0])) if len(t) > 1 else 0.0
+    n_steps = int(round(duration / dt))
+    inputs = {k: raster_from_trains([trains[n] for n in members], dt, n_steps)
+              for k, members in pops.items() if k in graph.nodes and type(graph.nodes[k]).__name__ == "Input"}
+    out = replay(graph, inputs, n_steps)
+    res: dict = {"duration_s": duration}
+    for pop, raster in out.items():
+        for col, name in enumerate(pops[pop]):
+            res[name] = compare(trains[name], np.flatnonzero(raster[:, col]) * dt)
+    return res

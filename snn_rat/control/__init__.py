@@ -1,0 +1,1 @@
+"""What the robot does: the explore / avoid state machine and wheel kinematics (numpy)."""

@@ -1,0 +1,145 @@
+"""What the robot does with its motion neuron's spikes, and how it explores between them.
+
+Pure functions over a small state record; the randomness comes from a generator passed
+in (seeded per phase).  Wheel speeds from forward speed ``v`` (m/s) and turn rate
+``omega`` (rad/s, counter-clockwise): ``left = v - omega b / 2``, ``right = v + omega b / 2``
+with ``b`` the wheel separation.
+
+- **explore**: a rat-like smooth random walk: cruise speed, turn rate an
+  Ornstein-Uhlenbeck process (exact discretisation, std ``turn_std_rad_s``, time constant
+  ``tau_turn_s``); near a wall (the LiDAR's nearest return in the front sector closer than
+  ``wall_distance_m``) it slows and steers towards the more open side.
+- **avoid**: ``trigger_spikes`` motion spikes in one tick start an avoidance, whose cause
+  is the tick's input: ``vibration`` if the vibration neuron spiked, else ``color`` if the
+  colour neuron did, else ``other``.  After a bump the robot first backs off for
+  ``backup_s``; then it turns on the spot, away from the colour's bearing if it sees the
+  colour (else in a random direction), by an angle drawn from ``turn_deg``; then it drives
+  straight for ``escape_s`` before exploring again.  Motion spikes during an avoidance do
+  not start another one.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+MODES = ("explore", "backup", "turn", "escape")
+
+
+@dataclass(frozen=True)
+class BehaviourSpec:
+    """The experiment's ``[behaviour]`` table.  The cruise speed is the robot's
+    (``robot.cruise_speed_m_s``, checked against its wheels' top speed), passed to
+    :func:`step`, not a key here."""
+
+    turn_std_rad_s: float = 0.8
+    tau_turn_s: float = 1.0
+    wall_distance_m: float = 0.4
+    wall_sector_deg: float = 50.0
+    wall_turn_rad_s: float = 2.5
+    trigger_spikes: int = 1
+    backup_s: float = 0.4
+    backup_speed_m_s: float = 0.15
+    turn_rate_rad_s: float = 2.5
+    turn_deg: tuple[float, float] = (120.0, 180.0)
+    escape_s: float = 1.5
+
+    def validate(self, check) -> None:
+        check.positive(self, "tau_turn_s", "wall_distance_m", "wall_sector_deg",
+                       "turn_rate_rad_s", "trigger_spikes")
+        check.non_negative(self, "turn_std_rad_s", "backup_s", "backup_speed_m_s", "escape_s", "wall_turn_rad_s")
+        check.that(0 < self.turn_deg[0] <= self.turn_deg[1] <= 360, "turn_deg",
+                   f"must be [min, max] with 0 < min <= max <= 360 (got {list(self.turn_deg)})")
+
+
+@dataclass(frozen=True)
+class BehaviourState:
+    mode: str = "explore"
+    time_left_s: float = 0.0
+    turn_sign: float = 1.0
+    omega: float = 0.0  # the exploration's OU turn rate (rad/s)
+    turn_s: float = 0.0  # how long the coming turn lasts (s)
+
+
+@dataclass(frozen=True)
+class Avoidance:
+    """An avoidance onset: its cause and the spike counts that started it."""
+
+    cause: str
+    motion_spikes: int
+
+
+def classify(vibration_spikes: float, color_spikes: float) -> str:
+    if vibration_spikes > 0:
+        return "vibration"
+    if color_spikes > 0:
+        return "color"
+    return "other"
+
+
+def step(state: BehaviourState, motion_spikes: float, vibration_spikes: float, color_spikes: float,
+         color_bearing: float, wall: tuple[float, float], dt_s: float,
+         spec: BehaviourSpec, rng: np.random.Generator,
+         cruise_m_s: float) -> tuple[BehaviourState, float, float, Avoidance | None]:
+    """One control tick: returns the new state, forward speed (m/s), turn rate (rad/s) and
+    the avoidance that started this tick, if any.  ``wall`` is
+    :func:`snn_rat.perception.lidar.wall_steer` of the tick's LiDAR scan; ``cruise_m_s``
+    the robot's cruise speed."""
+    nearest, side = wall
+    event = None
+    if state.mode == "explore" and motion_spikes >= spec.trigger_spikes:
+        cause = classify(vibration_spikes, color_spikes)
+        event = Avoidance(cause, int(motion_spikes))
+        if math.isfinite(color_bearing):
+            sign = -1.0 if color_bearing > 0 else 1.0  # turn away from the cue
+        else:
+            sign = 1.0 if rng.random() < 0.5 else -1.0
+        angle = math.radians(rng.uniform(*spec.turn_deg))
+        turn_s = angle / spec.turn_rate_rad_s
+        if cause == "vibration" and spec.backup_s > 0:
+            state = BehaviourState("backup", spec.backup_s, sign, 0.0, turn_s)
+        else:
+            state = BehaviourState("turn", turn_s, sign, 0.0, turn_s)
+
+    mode = state.mode
+    if mode == "backup":
+        v, w = -spec.backup_speed_m_s, 0.0
+        left = state.time_left_s - dt_s
+        state = (replace(state, time_left_s=left) if left > 1e-9
+                 else BehaviourState("turn", state.turn_s, state.turn_sign, 0.0, state.turn_s))
+        return state, v, w, event
+    if mode == "turn":
+        v, w = 0.0, state.turn_sign * spec.turn_rate_rad_s
+        left = state.time_left_s - dt_s
+        state = (replace(state, time_left_s=left) if left > 1e-9
+                 else BehaviourState("escape", spec.escape_s, state.turn_sign, 0.0))
+        return state, v, w, event
+    if mode == "escape":
+        v, w = cruise_m_s, 0.0
+        if nearest < spec.wall_distance_m:
+            return BehaviourState("explore"), *_explore(0.0, nearest, side, spec, cruise_m_s), event
+        left = state.time_left_s - dt_s
+        state = replace(state, time_left_s=left) if left > 1e-9 else BehaviourState("explore")
+        return state, v, w, event
+
+    # explore: OU turn rate, exact discretisation
+    a = math.exp(-dt_s / spec.tau_turn_s)
+    omega = state.omega * a + spec.turn_std_rad_s * math.sqrt(1 - a * a) * float(rng.standard_normal())
+    v, w = _explore(omega, nearest, side, spec, cruise_m_s)
+    return BehaviourState("explore", 0.0, state.turn_sign, omega), v, w, event
+
+
+def _explore(omega: float, nearest: float, side: float, spec: BehaviourSpec,
+             cruise_m_s: float) -> tuple[float, float]:
+    if nearest >= spec.wall_distance_m:
+        return cruise_m_s, omega
+    closeness = min(1.0, max(0.0, 1.0 - nearest / spec.wall_distance_m))  # 0 far .. 1 touching
+    v = cruise_m_s * max(0.0, 1.0 - 1.5 * closeness)
+    return v, side * spec.wall_turn_rad_s * (0.3 + 0.7 * closeness)
+
+
+def wheels(v: float, omega: float, separation_m: float) -> tuple[float, float]:
+    """Differential drive: wheel surface speeds (m/s) for forward speed and turn rate."""
+    return v - omega * separation_m / 2, v + omega * separation_m / 2

@@ -1,0 +1,1 @@
+"""Exporters, one format each: ``nir`` (the circuit for neuromorphic toolchains)."""

@@ -1,0 +1,234 @@
+"""The circuit as a NIR graph (the Neuromorphic Intermediate Representation), from a spec
+and a weight snapshot.  numpy and nir only; no brian2.
+
+Graph (``inputs="spikes"``, the default): the input neurons' spike trains (neurons no
+synapse drives: ``grid``, ``vibration``, ``color``) enter as ``Input`` nodes, one per
+population; the other populations are ``LIF`` nodes (``place``, ``motion``); each
+population pair with synapses is one ``Linear`` node ``<pre>_to_<post>`` of shape
+``(n_post, n_pre)``, each plastic synapse its own; populations that project nowhere
+(``motion``, ``place``) end in ``Output`` nodes.  With ``inputs="drives"`` the sensor neurons are
+``LIF`` nodes too, fed by ``Input`` nodes ``<population>_drive`` that carry the drive
+``I`` of each sensor neuron.
+
+Conventions (also written into the graph's metadata):
+
+- time constants in seconds; ``r = 1``; ``v_leak`` = the circuit's ``v_rest`` (0);
+  ``v_threshold``, ``v_reset`` dimensionless, as in the circuit file;
+- NIR's LIF is continuous, ``tau dv/dt = (v_leak - v) + r I``; a spike is a Dirac delta of
+  unit area, so a ``Linear`` weight ``W`` makes the target jump by ``r W / tau``.  The
+  circuit's jump ``w`` is exported as ``W = w tau_post / r`` (seconds);
+- the circuit runs at ``dt`` (metadata ``dt_s``; NIR has no ``dt``) under Brian2's
+  schedule: a spike reaches its target one step after it is emitted (one step of delay
+  per hop), the reset comes right after the threshold, and refractoriness
+  (``refractory_s`` in metadata, not a NIR parameter) holds ``v`` after a spike;
+- NIR has no plasticity primitive: the weights are frozen, and the Oja rule of each
+  plastic synapse is in ``metadata["plasticity"]`` (a list, one entry per synapse),
+  including the sum-of-products form for on-chip learning engines (Loihi 2 / Lava).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import nir
+import numpy as np
+
+from ..model.circuit import CircuitSpec
+from ..model.quantize import quantize_spec_weights
+
+CONVENTION = {
+    "time_unit": "s",
+    "spike": "Dirac delta of unit area; a Linear weight W makes the target LIF jump by r*W/tau",
+    "weight": "exported W = w_jump * tau_post / r, w_jump = the circuit file's weight (jump of v)",
+    "reset": "reset to v_reset right after the threshold crossing (before that step's inputs)",
+    "voltage": "dimensionless: v_leak = v_rest = 0, threshold 1 in the default circuit",
+    "delay": "Brian2 delivers each spike one dt after it is emitted (one step per synaptic hop)",
+}
+
+
+def to_nir(spec: CircuitSpec, weights: np.ndarray | None = None, *, inputs: str = "spikes",
+           dt_s: float | None = None, weight_bits: int | None = None, source: dict | None = None) -> nir.NIRGraph:
+    """Build the NIR graph of ``spec`` with ``weights`` (spec synapse order; the file's by
+    default), optionally quantised to ``weight_bits``."""
+    if inputs not in ("spikes", "drives"):
+        raise ValueError(f"inputs must be 'spikes' or 'drives' (got {inputs!r})")
+    w = np.array([s.weight for s in spec.synapses], dtype=float) if weights is None else np.asarray(weights, float)
+    if w.shape != (len(spec.synapses),):
+        raise ValueError(f"weights must have one value per synapse ({len(spec.synapses)}), got {w.shape}")
+    if weight_bits is not None:
+        w = quantize_spec_weights(spec, w, weight_bits)
+    pops = spec.populations()
+    kind_of = {n.name: n.group for n in spec.neurons}
+    pos = {name: pops[kind_of[name]].index(spec.index(name)) for name in spec.names}
+    lif = [n.lif(spec.lif) for n in spec.neurons]
+    nodes: dict[str, nir.NIRNode] = {}
+    edges: list[tuple[str, str]] = []
+    sensor_kinds = input_populations(spec)
+    neuron_kinds = [k for k in pops if not (inputs == "spikes" and k in sensor_kinds)]
+    for kind, idx in pops.items():
+        n = len(idx)
+        if kind in neuron_kinds:
+            nodes[kind] = nir.LIF(
+                tau=np.array([lif[i].tau_m_s for i in idx]), r=np.ones(n),
+                v_leak=np.array([lif[i].v_rest for i in idx]),
+                v_threshold=np.array([lif[i].v_threshold for i in idx]),
+                v_reset=np.array([lif[i].v_reset for i in idx]))
+            if kind in sensor_kinds:
+                nodes[f"{kind}_drive"] = nir.Input(input_type=np.array([n]))
+                edges.append((f"{kind}_drive", kind))
+        else:
+            nodes[kind] = nir.Input(input_type=np.array([n]))
+    # one Linear per (pre population, post population); each plastic synapse gets its own
+    plastic = set(spec.plastic_indices())
+    mats: dict[str, tuple[str, str, np.ndarray]] = {}
+    for k, s in enumerate(spec.synapses):
+        a, b = kind_of[s.pre], kind_of[s.post]
+        name = f"{s.pre}_to_{s.post}" if k in plastic else f"{a}_to_{b}"
+        if name not in mats:
+            mats[name] = (a, b, np.zeros((len(pops[b]), len(pops[a]))))
+        tau_post = lif[spec.index(s.post)].tau_m_s
+        mats[name][2][pos[s.post], pos[s.pre]] += w[k] * tau_post  # r = 1
+    for name, (a, b, m) in mats.items():
+        if b not in nodes or isinstance(nodes[b], nir.Input):
+            raise ValueError(f"synapses onto {b!r}, a population exported as an input")
+        nodes[name] = nir.Linear(weight=m)
+        edges += [(a, name), (name, b)]
+    for kind in output_populations(spec):
+        if kind in neuron_kinds:
+            nodes[f"{kind}_output"] = nir.Output(output_type=np.array([len(pops[kind])]))
+            edges.append((kind, f"{kind}_output"))
+    meta = metadata(spec, w, inputs=inputs, dt_s=dt_s or spec.dt_s, weight_bits=weight_bits, source=source)
+    return nir.NIRGraph(nodes=nodes, edges=edges, metadata=meta)
+
+
+def input_populations(spec: CircuitSpec) -> list[str]:
+    """Populations no synapse drives: their neurons take their input from outside."""
+    driven = {spec.neurons[spec.index(s.post)].group for s in spec.synapses}
+    return [k for k in spec.populations() if k not in driven]
+
+
+def output_populations(spec: CircuitSpec) -> list[str]:
+    """Populations that are driven by synapses and project nowhere, in the order
+    ``motion``-like (fewest neurons) first."""
+    pops = spec.populations()
+    projecting = {spec.neurons[spec.index(s.pre)].group for s in spec.synapses}
+    inputs = set(input_populations(spec))
+    out = [k for k in pops if k not in projecting and k not in inputs]
+    return sorted(out, key=lambda k: len(pops[k]))
+
+
+def metadata(spec: CircuitSpec, weights: np.ndarray, *, inputs: str, dt_s: float,
+             weight_bits: int | None, source: dict | None) -> dict:
+    """Everything NIR has no field for.  Values are strings, numbers or arrays (NIR's HDF5
+    writer cannot store ``None``, and reads lists of strings back as bytes); structured
+    entries are JSON strings."""
+    pops = spec.populations()
+    meta = {
+        "generator": "snn-rat",
+        "circuit": spec.name,
+        "inputs": inputs,
+        "dt_s": float(dt_s),
+        "neuron_model": "LIF",
+        "populations": json.dumps({k: [spec.names[i] for i in idx] for k, idx in pops.items()}),
+        "refractory_s": json.dumps({n.name: n.lif(spec.lif).refractory_s for n in spec.neurons}),
+        "convention": json.dumps(CONVENTION),
+        "weights_jump": np.asarray(weights, dtype=float),
+        "synapses": json.dumps([[s.pre, s.post] for s in spec.synapses]),
+        "weight_bits": int(weight_bits) if weight_bits is not None else 0,
+        "source": json.dumps(source or {}),
+    }
+    if spec.plastic:
+        meta["plasticity"] = json.dumps([_rule(p, dt_s) for p in spec.plastic])
+    return meta
+
+
+def _rule(p, dt_s: float) -> dict:
+    """One plastic synapse's Oja rule, in the forms a chip toolchain reads."""
+    return {
+        "rule": "oja", "pre": p.pre, "post": p.post, "node": f"{p.pre}_to_{p.post}",
+        "eta": p.eta, "tau_pre_s": p.tau_pre_s, "tau_post_s": p.tau_post_s,
+        "w_min": p.w_min, "w_max": p.w_max,
+        "rate_form": "dw/dt = eta_r * (y*x - y^2*w)",
+        "spike_form": "x += 1 per pre spike, y += 1 per post spike (traces decaying with tau_pre_s, "
+                      "tau_post_s); at each post spike, before y's increment: w += eta*(x - y*w)",
+        "sum_of_products": "dw = eta*y0*x1 - eta*y0*y1*w",
+        "sum_of_products_terms": "y0: post spike in this step; x1: pre trace (tau_pre_s); "
+                                 "y1: post trace (tau_post_s); w: the weight",
+        "lava_loihi2": f"Loihi2FLearningRule(dw='{_eta_str(p.eta)}*y0*x1 - {_eta_str(p.eta)}*y0*y1*w', "
+                       f"x1_impulse=1, x1_tau={p.tau_pre_s / dt_s:g}, y1_impulse=1, "
+                       f"y1_tau={p.tau_post_s / dt_s:g}, t_epoch=1)  # taus in steps of dt_s",
+        "weights_exported": "frozen: the snapshot the graph was made from",
+    }
+
+
+def _eta_str(eta: float) -> str:
+    """``eta`` as a power of two if it is one (Loihi's learning engine works in 2^-k)."""
+    k = -math.log2(eta)
+    return f"2**-{round(k)}" if abs(k - round(k)) < 1e-9 else f"{eta:g}"
+
+
+def write(path: str | Path, graph: nir.NIRGraph) -> Path:
+    """Write ``graph`` to ``path`` (note NIR's argument order: file first)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp")
+    nir.write(tmp, graph)
+    tmp.replace(path)
+    return path
+
+
+def read(path: str | Path) -> nir.NIRGraph:
+    return nir.read(str(path))
+
+
+def decode_metadata(meta: dict) -> dict:
+    """Metadata as written: JSON strings parsed, bytes decoded."""
+    out = {}
+    for k, v in meta.items():
+        if isinstance(v, bytes):
+            v = v.decode("utf-8")
+        if isinstance(v, np.ndarray) and v.dtype.kind in "SO" and v.shape == ():
+            v = v.item().decode("utf-8") if isinstance(v.item(), bytes) else v.item()
+        if isinstance(v, str) and v[:1] in "[{":
+            try:
+                v = json.loads(v)
+            except json.JSONDecodeError:
+                pass
+        out[k] = v
+    return out
+
+
+def run_snapshot(run, at: str = "end"):
+    """The circuit of a saved run and its weights at ``at``: ``start`` (the circuit file's),
+    ``end`` (where the plastic synapses were at the end of the last phase that learned) or
+    a time in seconds from the start of the run, phases one after another (as in the run's
+    weight figure).  Reads the typed run result only."""
+    from ..core.config import build
+
+    spec = build(CircuitSpec, run.config["circuit"], str(run.path / "config.json"), "circuit")
+    w = np.array(spec.initial_weights(), dtype=float)
+    ks = spec.plastic_indices()
+    if at == "start" or not ks:
+        return spec, w, {"run": str(run.path), "at": "start"}
+    ts, ws = run.timeline("plastic_weights")
+    if ts.size == 0:
+        raise ValueError(f"{run.path}: no phase data to take weights from")
+    if at == "end":
+        learned = [ph for ph in run.phases if run.phase_config(ph).get("plasticity")]
+        value = run.phase(learned[-1]).stream("plastic_weights")[-1] if learned else ws[-1]
+        when = "end"
+    else:
+        try:
+            t_at = float(at)
+        except ValueError:
+            raise ValueError(f"--at must be 'start', 'end' or a time in seconds (got {at!r})") from None
+        if not ts[0] <= t_at <= ts[-1]:
+            raise ValueError(f"--at {t_at} s is outside the run (0 to {ts[-1]:.1f} s)")
+        value = ws[np.searchsorted(ts, t_at, side="right") - 1]
+        when = f"{t_at} s"
+    w[ks] = value
+    labels = spec.plastic_labels()
+    return spec, w, {"run": str(run.path), "at": when,
+                     "plastic_weights": {lab: float(v) for lab, v in zip(labels, value)}}

@@ -1,0 +1,142 @@
+"""Bindings: which sensor channel drives which neuron, and which neuron drives which
+actuator.  They are the experiment's data (a file in ``experiments/bindings/``), so the
+circuit stays a circuit and a new sensor pairing is a new file, not new code.
+
+Input channels (each binding names one neuron of the circuit):
+
+- ``vibration``: the tick's peak IMU vibration ``a = sqrt(x^2 + y^2 + (z - g)^2)``
+  (m/s^2); silent up to ``threshold_m_s2``, then ``rate_min_hz`` rising linearly to
+  ``rate_max_hz`` at ``saturation_m_s2``;
+- ``color``: the fraction of the camera frame in the named ``color`` (0-1); silent up to
+  ``fraction_min``, then ``rate_min_hz`` rising linearly to ``rate_max_hz`` at
+  ``fraction_max``;
+- ``grid``: the grid-cell model (eq. 1-3) ``G = [s (cycles/m), theta (deg), phase_1,
+  phase_2 (cycles)]`` with ``kappa``, ``zeta`` at the robot's pose estimate, peaking at
+  ``rate_max_hz``.
+
+Output actuators: ``avoidance`` (the neuron's spikes start an avoidance, see
+:mod:`snn_rat.control.behaviour`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..core.config import apply_overrides, build, load_toml
+from ..core.resources import resolve
+from ..model.circuit import CircuitSpec
+
+CHANNELS = ("vibration", "color", "grid")
+ACTUATORS = ("avoidance",)
+_FIELDS = {
+    "vibration": ("threshold_m_s2", "saturation_m_s2", "rate_min_hz", "rate_max_hz"),
+    "color": ("color", "fraction_min", "fraction_max", "rate_min_hz", "rate_max_hz"),
+    "grid": ("grid", "kappa", "zeta", "rate_max_hz"),
+}
+_OPTIONAL = ("threshold_m_s2", "saturation_m_s2", "fraction_min", "fraction_max", "rate_min_hz",
+             "rate_max_hz", "grid", "kappa", "zeta")
+
+
+@dataclass(frozen=True)
+class InputBinding:
+    """One neuron's sensor drive; only the keys of its ``channel`` may be given."""
+
+    channel: str
+    color: str = ""
+    threshold_m_s2: float | None = None
+    saturation_m_s2: float | None = None
+    fraction_min: float | None = None
+    fraction_max: float | None = None
+    rate_min_hz: float | None = None
+    rate_max_hz: float | None = None
+    grid: tuple[float, float, float, float] | None = None
+    kappa: float | None = None
+    zeta: float | None = None
+
+    def validate(self, check) -> None:
+        check.that(self.channel in CHANNELS, "channel", f"must be one of {', '.join(CHANNELS)} (got {self.channel!r})")
+        own = _FIELDS[self.channel]
+        for name in _OPTIONAL + ("color",):
+            given = getattr(self, name) not in (None, "")
+            if name in own:
+                check.that(given, name, f"is required for a {self.channel!r} input")
+            else:
+                check.that(not given, name, f"is not a key of a {self.channel!r} input (its keys: {', '.join(own)})")
+        if self.channel == "vibration":
+            check.positive(self, "threshold_m_s2", "rate_min_hz")
+            check.that(self.saturation_m_s2 > self.threshold_m_s2, "saturation_m_s2", "must be above threshold_m_s2")
+            check.that(self.rate_max_hz >= self.rate_min_hz, "rate_max_hz", "must be >= rate_min_hz")
+        elif self.channel == "color":
+            check.that(self.color.isidentifier(), "color", f"must name a colour (got {self.color!r})")
+            check.positive(self, "rate_min_hz")
+            check.that(0 <= self.fraction_min < self.fraction_max <= 1, "fraction_max",
+                       "needs 0 <= fraction_min < fraction_max <= 1")
+            check.that(self.rate_max_hz >= self.rate_min_hz, "rate_max_hz", "must be >= rate_min_hz")
+        else:
+            check.positive(self, "rate_max_hz", "kappa")
+            check.that(self.grid[0] > 0, "grid", f"s (first entry) must be > 0 (got {self.grid[0]})")
+            check.that(0 <= self.zeta <= 1 / math.sqrt(3), "zeta", "must be in [0, 1/sqrt(3)]")
+
+
+@dataclass(frozen=True)
+class OutputBinding:
+    """One neuron whose spikes drive an actuator."""
+
+    actuator: str
+
+    def validate(self, check) -> None:
+        check.that(self.actuator in ACTUATORS, "actuator",
+                   f"must be one of {', '.join(ACTUATORS)} (got {self.actuator!r})")
+
+
+@dataclass(frozen=True)
+class Bindings:
+    """``inputs`` and ``outputs`` by neuron name."""
+
+    name: str = ""
+    description: str = ""
+    inputs: dict[str, InputBinding] = field(default_factory=dict)
+    outputs: dict[str, OutputBinding] = field(default_factory=dict)
+
+    def validate(self, check) -> None:
+        n = sum(1 for o in self.outputs.values() if o.actuator == "avoidance")
+        check.that(n == 1, "outputs", f"must bind exactly one neuron to the 'avoidance' actuator (got {n})")
+
+    def of_channel(self, channel: str) -> list[str]:
+        """Names of the neurons bound to ``channel``, in file order."""
+        return [k for k, b in self.inputs.items() if b.channel == channel]
+
+    def colors(self) -> tuple[str, ...]:
+        """The colours the inputs need the camera to find, in file order."""
+        return tuple(dict.fromkeys(self.inputs[k].color for k in self.of_channel("color")))
+
+    def actuator(self, name: str) -> str:
+        return next(k for k, o in self.outputs.items() if o.actuator == name)
+
+    def check_circuit(self, circuit: CircuitSpec, source: str) -> None:
+        """Every bound neuron exists; no input-bound neuron is also driven by a synapse."""
+        from ..core.config import ConfigError
+
+        names = set(circuit.names)
+        driven = circuit.driven()
+        for table in ("inputs", "outputs"):
+            for k in getattr(self, table):
+                if k not in names:
+                    raise ConfigError(source, f"bindings.{table}.{k}",
+                                      f"names no neuron of circuit {circuit.name!r} ({', '.join(circuit.names)})")
+        for k in self.inputs:
+            if k in driven:
+                raise ConfigError(source, f"bindings.inputs.{k}",
+                                  "is driven by synapses in the circuit; bind sensors to input neurons only")
+
+
+def load_bindings(name: str | Path, overrides: tuple[str, ...] = ()) -> Bindings:
+    """Load a bindings file (a path or a name in ``experiments/bindings``) with
+    ``--set bindings.KEY=VALUE`` overrides."""
+    path = resolve(name, "experiments/bindings")
+    raw = apply_overrides(load_toml(path), overrides, "bindings", str(path))
+    used = [o for o in overrides if o.split("=", 1)[0].strip().startswith("bindings.")]
+    source = f"{path} (with --set {' --set '.join(used)})" if used else str(path)
+    return build(Bindings, raw, source, "bindings")

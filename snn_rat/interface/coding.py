@@ -1,0 +1,56 @@
+"""Sensor values to neuron drives: pure functions.
+
+Rate coding through the LIF's own transfer function.  A LIF neuron (``v_rest = 0``)
+held at a constant drive ``I > v_th`` fires regularly at
+
+    r(I) = 1 / (t_ref + tau_m ln((I - v_reset) / (I - v_th)))
+
+so the drive that makes it fire at rate ``r`` is the inverse,
+
+    I(r) = (v_th e^q - v_reset) / (e^q - 1),    q = (1/r - t_ref) / tau_m
+
+(:func:`drive_for_rate`).  An encoder (:mod:`snn_rat.interface.encoder`) turns each bound
+sensor value into a target rate and then into that drive; a rate of 0 gives a drive of 0
+(silent).  Vibration and colour fractions use :func:`ramp_rate`, silent up to a threshold
+and then rising linearly; grid neurons use the grid-cell model (eq. 1-3, bounded).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..model.circuit import LifParams
+
+
+def lif_rate(drive, p: LifParams) -> np.ndarray:
+    """Firing rate (Hz) of a LIF neuron held at a constant ``drive`` (continuous time)."""
+    i = np.asarray(drive, dtype=float) + p.v_rest
+    out = np.zeros_like(i)
+    on = i > p.v_threshold
+    out[on] = 1.0 / (p.refractory_s + p.tau_m_s * np.log((i[on] - p.v_reset) / (i[on] - p.v_threshold)))
+    return out
+
+
+def drive_for_rate(rate_hz, p: LifParams) -> np.ndarray:
+    """The constant drive that makes a LIF neuron fire at ``rate_hz`` (0 -> drive 0).
+
+    Below about ``1 / (t_ref + 36 tau_m)`` (1.4 Hz at the defaults) the drive differs from
+    the threshold by less than float64 resolves, and the neuron stays silent.
+    """
+    r = np.asarray(rate_hz, dtype=float)
+    out = np.zeros_like(r)
+    on = r > 0
+    period = 1.0 / np.minimum(r[on], 0.999 / max(p.refractory_s, 1e-12))
+    q = (period - p.refractory_s) / p.tau_m_s
+    eq = np.exp(np.minimum(q, 700.0))
+    out[on] = (p.v_threshold * eq - p.v_reset) / (eq - 1.0) - p.v_rest
+    return out
+
+
+def ramp_rate(value: float, lo: float, hi: float, rate_min_hz: float, rate_max_hz: float) -> float:
+    """Target rate (Hz) for a sensor value: silent up to ``lo``, then from ``rate_min_hz``
+    rising linearly to ``rate_max_hz`` at ``hi`` and holding there."""
+    if not value > lo:
+        return 0.0
+    f = min(1.0, (value - lo) / (hi - lo))
+    return rate_min_hz + f * (rate_max_hz - rate_min_hz)

@@ -1,0 +1,67 @@
+"""The encoder: sensor values to every neuron's drive, from the experiment's bindings.
+
+Per tick: the target rate of each input neuron (:mod:`snn_rat.interface.coding`), then
+the drive that makes its LIF fire at that rate.  Neurons with no input binding get 0.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..model.circuit import CircuitSpec, LifParams
+from ..spatial import GridCell, grid_rate
+from .bindings import Bindings
+from .coding import drive_for_rate, ramp_rate
+
+
+@dataclass(frozen=True)
+class Encoder:
+    """Everything the encoders need, precomputed once from a circuit and its bindings."""
+
+    n: int
+    grid_idx: np.ndarray
+    grid_cells: tuple[GridCell, ...]
+    vibration: tuple[tuple[int, tuple[float, float, float, float]], ...]   # index, ramp
+    color: tuple[tuple[int, str, tuple[float, float, float, float]], ...]  # index, colour, ramp
+    lif: tuple[LifParams, ...]
+
+    @classmethod
+    def from_bindings(cls, spec: CircuitSpec, bindings: Bindings) -> "Encoder":
+        grids = bindings.of_channel("grid")
+        b = bindings.inputs
+        cells = tuple(GridCell(b[g].grid[0], math.radians(b[g].grid[1]), (b[g].grid[2], b[g].grid[3]),
+                               kappa=b[g].kappa, zeta=b[g].zeta, r_max=b[g].rate_max_hz) for g in grids)
+        vib = tuple((spec.index(k), (b[k].threshold_m_s2, b[k].saturation_m_s2, b[k].rate_min_hz, b[k].rate_max_hz))
+                    for k in bindings.of_channel("vibration"))
+        col = tuple((spec.index(k), b[k].color, (b[k].fraction_min, b[k].fraction_max, b[k].rate_min_hz,
+                                                 b[k].rate_max_hz))
+                    for k in bindings.of_channel("color"))
+        return cls(n=len(spec.neurons), grid_idx=np.array([spec.index(g) for g in grids], dtype=int),
+                   grid_cells=cells, vibration=vib, color=col,
+                   lif=tuple(nrn.lif(spec.lif) for nrn in spec.neurons))
+
+    def rates(self, pose_xy, vibration_peak: float, color_fractions: dict[str, float],
+              vibration_on: bool = True) -> np.ndarray:
+        """Target rate (Hz) of every neuron, spec order; unbound neurons get 0.
+        ``pose_xy`` (m) is what the grid neurons read; ``vibration_on = False`` silences
+        the vibration inputs (a test phase)."""
+        r = np.zeros(self.n)
+        xy = np.asarray(pose_xy, dtype=float)
+        for k, cell in zip(self.grid_idx, self.grid_cells):
+            r[k] = float(grid_rate(xy, cell))
+        if vibration_on:
+            for k, ramp in self.vibration:
+                r[k] = ramp_rate(vibration_peak, *ramp)
+        for k, color, ramp in self.color:
+            r[k] = ramp_rate(color_fractions.get(color, 0.0), *ramp)
+        return r
+
+    def drives(self, rates: np.ndarray) -> np.ndarray:
+        """Drive ``I`` of every neuron for the target rates."""
+        out = np.zeros(self.n)
+        for k in np.flatnonzero(rates > 0):
+            out[k] = float(drive_for_rate(rates[k], self.lif[k]))
+        return out

@@ -1,0 +1,211 @@
+"""The closed loop: the one place where the circuit and the world meet.  It owns the tick.
+
+One ``backend.run()`` per phase; the tick is called by the backend at the start of every
+control period (``control_period_s``).  At tick ``k`` (time ``t_k``):
+
+1. collect ``obs_k`` and its ground truth, the world's state at ``t_k`` (the step started
+   at the last tick);
+2. read the spikes of ``[t_{k-1}, t_k)``, perceive ``obs_k`` (colours, the LiDAR wall
+   reflex) and decode the spikes into the wheel command ``u_k``
+   (:mod:`snn_rat.control.avoidance`);
+3. encode ``obs_k`` into the drives of ``[t_k, t_{k+1})`` (:mod:`snn_rat.interface.encoder`);
+4. record, and start stepping the world from ``t_k`` to ``t_{k+1}`` with ``u_k``.
+
+The backend then simulates ``[t_k, t_{k+1})`` while the world steps (in its own process
+by default).  Sensor-to-motor latency is exactly one tick: what the sensors read at
+``t_{k-1}`` drives the neurons during ``[t_{k-1}, t_k)``, whose spikes set the command
+applied from ``t_k``.
+
+The loop holds no task: which weights a phase starts from, which props stand and what is
+measured are the task's (:mod:`snn_rat.tasks.closed_loop`).  What is recorded, with units,
+is declared in :mod:`snn_rat.results.schema`.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..control import behaviour as bh
+from ..control.avoidance import MODE_CODE, AvoidanceController
+from ..core.timebase import is_multiple, ratio
+from ..interface.encoder import Encoder
+from ..perception.percept import Perception
+from ..results.schema import PhaseData, tick_fields
+
+
+class Interrupted(KeyboardInterrupt):
+    """Ctrl-C during a phase, carrying what the phase recorded up to then."""
+
+    def __init__(self, record: PhaseData):
+        super().__init__("interrupted")
+        self.record = record
+
+
+class ClosedLoop:
+    """Runs phases of a backend coupled to a world (both by their protocols)."""
+
+    def __init__(self, backend, world, encoder: Encoder, perception: Perception,
+                 controller: AvoidanceController, plastic_labels: list[str]):
+        self.backend = backend
+        self.world = world
+        self.encoder = encoder
+        self.perception = perception
+        self.controller = controller
+        self.T = world.control_period_s
+        if not is_multiple(self.T, backend.dt_s):
+            raise ValueError(f"control period {self.T} s is not a whole number of neural steps "
+                             f"dt = {backend.dt_s} s")
+        self.names = tuple(backend.names)
+        self.colors = perception.colors
+        self.plastic_labels = list(plastic_labels)
+        self._fields = tick_fields(self.colors)
+        self._phase: _PhaseState | None = None
+
+    def run_phase(self, name: str, duration_s: float, *, world_seed: int, rng: np.random.Generator,
+                  world_options: dict | None = None, weights: np.ndarray | None = None,
+                  learning: bool = False, vibration_on: bool = True, progress=None) -> PhaseData:
+        """Reset the world and the backend, then run ``duration_s`` of closed loop.
+
+        ``weights`` (spec order) start the phase, the circuit file's by default;
+        ``learning`` switches plasticity on; ``vibration_on = False`` silences the
+        vibration inputs; ``rng`` draws the behaviour's randomness.
+        """
+        n = int(round(duration_s / self.T))
+        self.backend.reset(weights=weights, learning=learning)
+        self.perception.reset()
+        obs0 = self.world.reset(world_seed, world_options)
+        n_imu = n * ratio(self.T, self.world.sensor_periods["imu"]) + 16
+        self._phase = _PhaseState(
+            name=name, n=n, obs=obs0, rng=rng, vibration_on=vibration_on,
+            ticks={f: np.zeros(n) for f in self._fields},
+            weights=np.zeros((n, len(self.plastic_labels))),
+            counts=np.zeros((n, len(self.names)), dtype=np.int16),
+            rates=np.zeros((n, len(self.names)), dtype=np.float32),
+            imu_t=np.zeros(n_imu), imu_v=np.zeros(n_imu),
+            progress=progress, wall0=time.perf_counter())
+        complete = True
+        try:
+            self.backend.run(n * self.T, self._tick, self.T)
+        except KeyboardInterrupt:
+            complete = False
+        spikes = self.backend.last_spikes
+        ps = self._phase
+        if ps.pending:
+            try:
+                self.world.result()  # keep the world's pipe in step
+            except Exception:
+                if complete:
+                    raise
+            ps.pending = False
+        k = ps.k
+        wall = time.perf_counter() - ps.wall0
+        ticks = {f: v[:k] for f, v in ps.ticks.items()}
+        ticks["plastic_weights"] = ps.weights[:k]
+        ticks["counts"] = ps.counts[:k]
+        ticks["rates"] = ps.rates[:k]
+        timing = dict(ps.timing)
+        timing["total"] = wall
+        rec = PhaseData(name=name, ticks=ticks, imu_t=ps.imu_t[:ps.n_imu], imu_vibration=ps.imu_v[:ps.n_imu],
+                        spike_i=spikes.i, spike_t=spikes.t, events=ps.events, wall_s=wall,
+                        timing=timing, complete=complete, names=self.names,
+                        plastic_labels=tuple(self.plastic_labels), colors=self.colors)
+        self._phase = None
+        if not complete:
+            raise Interrupted(rec)
+        return rec
+
+    # ------------------------------------------------------------------ the tick
+
+    def _tick(self, t_s: float) -> None:
+        ps = self._phase
+        k = ps.k
+        if k >= ps.n:
+            return
+        clock = time.perf_counter
+        c0 = clock()
+        if k > 0:
+            ps.obs = self.world.result()
+            ps.pending = False
+        obs, info = ps.obs
+        c1 = clock()
+        counts = self.backend.take_spike_counts()
+        percept = self.perception(obs)
+        state, left, right, event = self.controller.step(ps.state, counts, percept.colors, percept.wall,
+                                                         self.T, ps.rng)
+        ps.state = state
+        c2 = clock()
+        fractions = {c: b.fraction for c, b in percept.colors.items()}
+        pose = obs.odom_pose
+        rates = self.encoder.rates((pose.x, pose.y), obs.imu.peak, fractions, vibration_on=ps.vibration_on)
+        self.backend.set_drives(self.encoder.drives(rates))
+        c3 = clock()
+        tp = info.true_pose
+        rec = ps.ticks
+        rec["t"][k] = obs.t
+        rec["x"][k], rec["y"][k], rec["yaw"][k] = tp.x, tp.y, tp.yaw
+        rec["odom_x"][k], rec["odom_y"][k], rec["odom_yaw"][k] = pose.x, pose.y, pose.yaw
+        rec["left"][k], rec["right"][k] = left, right
+        rec["vibration_peak"][k] = obs.imu.peak
+        for c, blob in percept.colors.items():
+            rec[f"{c}_fraction"][k] = blob.fraction
+            rec[f"{c}_bearing"][k] = blob.bearing_rad if blob.fraction > 0 else np.nan
+        rec["bumper_contact"][k] = info.bumper_contact
+        rec["wall_contact"][k] = info.wall_contact
+        ps.weights[k] = self.backend.plastic_weights()
+        rec["mode"][k] = MODE_CODE[state.mode]
+        rec["front_range"][k] = percept.wall[0]
+        rec["tilt"][k] = info.tilt_rad
+        if k > 0:
+            ps.counts[k - 1] = counts  # spikes of [t_{k-1}, t_k), produced by tick k-1's drives
+        ps.rates[k] = rates
+        m = len(obs.imu.t)
+        ps.imu_t[ps.n_imu:ps.n_imu + m] = obs.imu.t
+        ps.imu_v[ps.n_imu:ps.n_imu + m] = obs.imu.vibration
+        ps.n_imu += m
+        if event is not None:
+            ev = {"phase": ps.name, "t": obs.t, "cause": event.cause, "x": tp.x, "y": tp.y,
+                  "yaw": tp.yaw, "motion_spikes": event.motion_spikes,
+                  "vibration_peak": float(rec["vibration_peak"][k - 1]) if k else 0.0}
+            ev.update({f"{c}_fraction": f for c, f in fractions.items()})
+            ps.events.append(ev)
+        c4 = clock()
+        self.world.start_step(left, right)
+        ps.pending = True
+        ps.k = k + 1
+        c5 = clock()
+        tm = ps.timing
+        tm["world_wait"] = tm.get("world_wait", 0.0) + (c1 - c0) + (c5 - c4)
+        tm["decode"] = tm.get("decode", 0.0) + (c2 - c1)
+        tm["coding"] = tm.get("coding", 0.0) + (c3 - c2)
+        tm["recording"] = tm.get("recording", 0.0) + (c4 - c3)
+        if ps.progress is not None and (k + 1) % 20 == 0:
+            ps.progress(ps.name, (k + 1) * self.T, ps.n * self.T, time.perf_counter() - ps.wall0)
+
+    def close(self) -> None:
+        self.world.close()
+
+
+@dataclass
+class _PhaseState:
+    name: str
+    n: int
+    obs: tuple
+    rng: np.random.Generator
+    vibration_on: bool
+    ticks: dict
+    weights: np.ndarray
+    counts: np.ndarray
+    rates: np.ndarray
+    imu_t: np.ndarray
+    imu_v: np.ndarray
+    progress: object
+    wall0: float
+    k: int = 0
+    n_imu: int = 0
+    pending: bool = False
+    state: bh.BehaviourState = field(default_factory=bh.BehaviourState)
+    events: list = field(default_factory=list)
+    timing: dict = field(default_factory=dict)

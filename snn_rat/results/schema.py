@@ -1,0 +1,119 @@
+"""The schema of a run's data: every stream with its unit, rate and meaning.
+
+A closed-loop phase records, once per control tick (``rate = "tick"``), the streams of
+:data:`TICK_STREAMS` (``{color}`` stands for each colour the bindings ask the camera
+for), two 2-D streams (``counts``: spikes per neuron per tick, ``rates``: the encoder's
+target rate per neuron), the plastic weights (one column per ``[[plastic]]`` synapse),
+the IMU vibration at the IMU's own rate, the spike trains, and events.  A task may add
+streams of its own (:attr:`PhaseData.ticks`), declared with :class:`Stream` as well.
+
+On disk (:mod:`snn_rat.results.store`) a phase is ``phase_<name>.npz`` with the tick
+streams as ``tick_<stream>``; ``schema.json`` beside it lists every stream with its
+unit, so a reader never guesses.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Stream:
+    """A recorded quantity: ``unit`` (SI, or ``1`` for dimensionless, ``bool`` for flags),
+    ``rate`` (``tick``, ``imu``, ``spikes``), and a one-line meaning."""
+
+    name: str
+    unit: str
+    rate: str
+    description: str
+
+
+TICK_STREAMS = (
+    Stream("t", "s", "tick", "time of the tick, from the start of the phase"),
+    Stream("x", "m", "tick", "true position x (arena frame), ground truth"),
+    Stream("y", "m", "tick", "true position y (arena frame), ground truth"),
+    Stream("yaw", "rad", "tick", "true heading, counter-clockwise from +x, ground truth"),
+    Stream("odom_x", "m", "tick", "odometry position x: what the grid neurons read"),
+    Stream("odom_y", "m", "tick", "odometry position y: what the grid neurons read"),
+    Stream("odom_yaw", "rad", "tick", "odometry heading"),
+    Stream("left", "m/s", "tick", "left wheel command decided at this tick"),
+    Stream("right", "m/s", "tick", "right wheel command decided at this tick"),
+    Stream("vibration_peak", "m/s^2", "tick", "peak IMU vibration of the tick just ended"),
+    Stream("{color}_fraction", "1", "tick", "fraction of the camera frame in the colour"),
+    Stream("{color}_bearing", "rad", "tick", "bearing of the colour's centroid (NaN: not seen)"),
+    Stream("bumper_contact", "bool", "tick", "a robot link touched a bumper bar during the tick"),
+    Stream("wall_contact", "bool", "tick", "a robot link touched the wall during the tick"),
+    Stream("mode", "1", "tick", "behaviour mode: 0 explore, 1 backup, 2 turn, 3 escape"),
+    Stream("front_range", "m", "tick", "nearest LiDAR return in the front sector"),
+    Stream("tilt", "rad", "tick", "angle of the robot's z axis from the vertical, ground truth"),
+)
+MATRIX_STREAMS = (
+    Stream("plastic_weights", "1", "tick", "weight (jump of v_post) of each plastic synapse, one column each"),
+    Stream("counts", "spikes", "tick", "spikes of each neuron in [t_k, t_k+1), one column per neuron"),
+    Stream("rates", "Hz", "tick", "target rate the encoder set for each neuron at the tick"),
+)
+OTHER_STREAMS = (
+    Stream("imu_vibration", "m/s^2", "imu", "vibration of every IMU sample, times in imu_t (s)"),
+    Stream("spike_t", "s", "spikes", "spike times from the start of the phase; neuron index in spike_i"),
+)
+
+
+def tick_fields(colors: tuple[str, ...]) -> tuple[str, ...]:
+    """Names of the 1-D tick streams for these colours, in schema order."""
+    out = []
+    for s in TICK_STREAMS:
+        if "{color}" in s.name:
+            out += [s.name.format(color=c) for c in colors]
+        else:
+            out.append(s.name)
+    return tuple(out)
+
+
+def streams_for(colors: tuple[str, ...], extra: tuple[Stream, ...] = ()) -> dict[str, dict]:
+    """Every stream of a closed-loop phase, name -> {unit, rate, description}."""
+    out = {}
+    for s in TICK_STREAMS + MATRIX_STREAMS + OTHER_STREAMS + tuple(extra):
+        names = [s.name.format(color=c) for c in colors] if "{color}" in s.name else [s.name]
+        for n in names:
+            d = asdict(s)
+            d.pop("name")
+            out[n] = d
+    return out
+
+
+@dataclass
+class PhaseData:
+    """Everything one phase produced, in memory: tick streams, IMU samples, spikes, events."""
+
+    name: str
+    ticks: dict[str, np.ndarray]
+    imu_t: np.ndarray
+    imu_vibration: np.ndarray
+    spike_i: np.ndarray
+    spike_t: np.ndarray
+    events: list[dict]
+    wall_s: float
+    timing: dict[str, float] = field(default_factory=dict)
+    complete: bool = True
+    names: tuple[str, ...] = ()
+    plastic_labels: tuple[str, ...] = ()
+    colors: tuple[str, ...] = ()
+
+    @property
+    def duration_s(self) -> float:
+        t = self.ticks["t"]
+        return float(t[-1] + (t[1] - t[0])) if len(t) > 1 else 0.0
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The phase as the run folder stores it (``phase_<name>.npz``)."""
+        out = {f"tick_{k}": v for k, v in self.ticks.items()}
+        out.update(imu_t=self.imu_t, imu_vibration=self.imu_vibration, spike_i=self.spike_i,
+                   spike_t=self.spike_t, neuron_names=np.array(self.names),
+                   plastic_labels=np.array(self.plastic_labels, dtype=str),
+                   colors=np.array(self.colors, dtype=str),
+                   complete=np.array(self.complete), wall_s=np.array(self.wall_s))
+        for k, v in self.timing.items():
+            out[f"timing_{k}"] = np.array(v)
+        return out

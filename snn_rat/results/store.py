@@ -1,0 +1,300 @@
+"""The run folder: save, and load lazily as a typed result.
+
+A run is a folder::
+
+    run.json        kind, status (running | complete | interrupted), seed, package version
+    config.json     the resolved configuration (every key, after overrides)
+    schema.json     every recorded stream with its unit and rate (closed-loop runs)
+    <name>.npz      arrays, by name (a closed-loop phase: phase_<name>.npz)
+    events.json     behavioural events (closed-loop runs)
+    summary.json    metrics
+    figures/        PNG figures drawn from the saved data
+
+Every file is written atomically (a temporary file in the same folder, then
+``os.replace``), so a crash never leaves half a file.  A folder that already holds files
+is never written into: :func:`create_run_dir` refuses it, so nothing saved is lost.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import secrets
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .. import __version__
+
+RUN_FILE = "run.json"
+STATUSES = ("running", "complete", "interrupted")
+
+
+class RunError(ValueError):
+    """A run folder is missing, incomplete in a way that cannot be read, or corrupt."""
+
+
+def _atomic_write(path: Path, write) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            write(fh)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def _json_default(obj: Any):
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, Path):
+        return str(obj)
+    raise TypeError(f"cannot write {type(obj).__name__} as JSON")
+
+
+def write_json(path: Path, data: Any) -> None:
+    text = json.dumps(data, indent=2, default=_json_default, allow_nan=True) + "\n"
+    _atomic_write(Path(path), lambda fh: fh.write(text.encode("utf-8")))
+
+
+def write_arrays(path: Path, arrays: dict[str, np.ndarray]) -> None:
+    _atomic_write(Path(path), lambda fh: np.savez_compressed(fh, **arrays))
+
+
+def unique_run_dir(name: str, root: str | Path = "runs") -> Path:
+    """A new, empty folder ``root/<name>-<date>-<time>-<6 hex digits>``, created here and
+    now (``mkdir`` fails if it exists), so runs started in the same second, in parallel
+    processes, never share a folder."""
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    Path(root).mkdir(parents=True, exist_ok=True)
+    while True:
+        out = Path(root) / f"{name}-{stamp}-{secrets.token_hex(3)}"
+        try:
+            out.mkdir()
+            return out
+        except FileExistsError:
+            continue
+
+
+def create_run_dir(out: str | Path, kind: str, seed: int, config: dict) -> Path:
+    """Create a new run folder at ``out`` and mark it running.
+
+    ``out`` must not exist or be an empty folder: an existing run is never overwritten.
+    """
+    out = Path(out)
+    if out.exists():
+        if not out.is_dir():
+            raise RunError(f"{out}: exists and is not a folder; choose another --out")
+        if any(out.iterdir()):
+            raise RunError(f"{out}: folder is not empty; refusing to overwrite it (choose another --out)")
+    out.mkdir(parents=True, exist_ok=True)
+    write_json(out / "config.json", config)
+    write_json(out / RUN_FILE, {"kind": kind, "status": "running", "seed": seed,
+                                "version": __version__})
+    return out
+
+
+def mark(run_dir: Path, status: str, **extra) -> None:
+    """Set the run's status (``complete`` or ``interrupted``)."""
+    if status not in STATUSES:
+        raise ValueError(f"status must be one of {STATUSES}")
+    info = _read_json(Path(run_dir) / RUN_FILE)
+    info.update(status=status, **extra)
+    write_json(Path(run_dir) / RUN_FILE, info)
+
+
+def _read_json(path: Path) -> Any:
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise RunError(f"{path}: missing; is {path.parent} a run folder?") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise RunError(f"{path}: corrupt JSON ({exc})") from None
+
+
+def read_json(path: str | Path) -> Any:
+    """Read a JSON file of a run folder; a missing or corrupt file raises :class:`RunError`."""
+    return _read_json(Path(path))
+
+
+class PhaseView:
+    """One saved phase, read from its ``.npz`` on first access.  ``view[key]`` is the raw
+    array (``tick_x``); :meth:`stream` gives a tick stream by its schema name."""
+
+    def __init__(self, path: Path):
+        self.path = path
+        self._data: dict[str, np.ndarray] | None = None
+
+    def _load(self) -> dict[str, np.ndarray]:
+        if self._data is None:
+            try:
+                with np.load(self.path, allow_pickle=False) as data:
+                    self._data = {k: data[k] for k in data.files}
+            except Exception as exc:  # zipfile.BadZipFile, ValueError, OSError, EOFError
+                raise RunError(f"{self.path}: corrupt array file ({type(exc).__name__}: {exc})") from None
+        return self._data
+
+    def __getitem__(self, key: str) -> np.ndarray:
+        data = self._load()
+        try:
+            return data[key]
+        except KeyError:
+            raise KeyError(f"{self.path}: no array {key!r}") from None
+
+    def __contains__(self, key: str) -> bool:
+        return key in self._load()
+
+    def keys(self):
+        return self._load().keys()
+
+    def items(self):
+        return self._load().items()
+
+    def __iter__(self):
+        return iter(self._load())
+
+    def stream(self, name: str) -> np.ndarray:
+        """Tick stream ``name`` (``x``, ``red_fraction``, ``plastic_weights``, ...)."""
+        return self[f"tick_{name}"]
+
+    @property
+    def t(self) -> np.ndarray:
+        return self["tick_t"]
+
+    @property
+    def names(self) -> list[str]:
+        return [str(n) for n in self["neuron_names"]]
+
+    def spike_trains(self) -> dict[str, np.ndarray]:
+        """Spike times (s from the phase start) of every neuron, by name."""
+        i, t = self["spike_i"], self["spike_t"]
+        return {n: t[i == k] for k, n in enumerate(self.names)}
+
+    def column(self, stream: str, label: str) -> np.ndarray:
+        """One column of a 2-D tick stream: ``counts``/``rates`` by neuron name,
+        ``plastic_weights`` by ``pre->post``."""
+        labels = self.names if stream in ("counts", "rates") else [str(x) for x in self["plastic_labels"]]
+        if label not in labels:
+            raise KeyError(f"{self.path}: {stream} has no column {label!r} (has {labels})")
+        return self.stream(stream)[:, labels.index(label)]
+
+
+class Run:
+    """A saved run, as loaded by :func:`load_run`: ``info``, ``config``, ``summary``,
+    ``events`` and ``schema`` are read at once, array files on first access."""
+
+    def __init__(self, path: Path, info: dict, config: dict, summary: dict, files: dict[str, Path],
+                 events: list, schema: dict):
+        self.path = path
+        self.info = info
+        self.config = config
+        self.summary = summary
+        self.events = events
+        self.schema = schema
+        self._views = {name: PhaseView(p) for name, p in files.items()}
+
+    @property
+    def kind(self) -> str:
+        return self.info.get("kind", "")
+
+    @property
+    def complete(self) -> bool:
+        return self.info.get("status") == "complete"
+
+    @property
+    def arrays(self) -> dict[str, PhaseView]:
+        """Every array file of the run, by stem (``phase_training``, ``world``)."""
+        return dict(self._views)
+
+    @property
+    def phases(self) -> list[str]:
+        """Names of the closed-loop phases saved in this run, in the order they ran."""
+        order = list(self.config.get("experiment", {}).get("phases", {}))
+        saved = [k[len("phase_"):] for k in self._views if k.startswith("phase_")]
+        return [p for p in order if p in saved] + [p for p in saved if p not in order]
+
+    def phase(self, name: str) -> PhaseView:
+        return self[f"phase_{name}"]
+
+    def phase_config(self, name: str) -> dict:
+        """The resolved config of phase ``name``."""
+        return self.config.get("experiment", {}).get("phases", {}).get(name, {})
+
+    def phase_offsets(self) -> dict[str, float]:
+        """Start time (s) of each phase when the phases are laid one after another."""
+        out, offset = {}, 0.0
+        for ph in self.phases:
+            out[ph] = offset
+            t = self.phase(ph).t
+            if len(t):
+                offset += float(t[-1] + (t[1] - t[0] if len(t) > 1 else 0.0))
+        return out
+
+    def timeline(self, name: str, column: str | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Tick stream ``name`` (one ``column`` of a 2-D stream) of every phase, one after
+        another, with its times."""
+        offsets = self.phase_offsets()
+        ts, vs = [], []
+        for ph in self.phases:
+            view = self.phase(ph)
+            ts.append(view.t + offsets[ph])
+            vs.append(view.column(name, column) if column is not None else view.stream(name))
+        if not ts:
+            return np.zeros(0), np.zeros(0)
+        return np.concatenate(ts), np.concatenate(vs)
+
+    def spikes(self, phase: str) -> dict[str, np.ndarray]:
+        """Spike times (s from the phase start) of every neuron of a phase, by name."""
+        return self.phase(phase).spike_trains()
+
+    def unit(self, stream: str) -> str:
+        """The unit of a recorded stream, from ``schema.json``."""
+        try:
+            return self.schema["streams"][stream]["unit"]
+        except KeyError:
+            raise KeyError(f"{self.path}: schema.json declares no stream {stream!r}") from None
+
+    def __getitem__(self, name: str) -> PhaseView:
+        try:
+            return self._views[name]
+        except KeyError:
+            raise KeyError(f"{self.path}: no array file {name}.npz (has {sorted(self._views)})") from None
+
+
+def _check_npz(npz: Path) -> None:
+    """Open the archive's index (cheap) so a corrupt file is reported at load time."""
+    try:
+        with np.load(npz, allow_pickle=False) as data:
+            data.files
+    except Exception as exc:
+        raise RunError(f"{npz}: corrupt array file ({type(exc).__name__}: {exc})") from None
+
+
+def load_run(folder: str | Path) -> Run:
+    """Load a run folder: info, config, summary, events and schema; array files lazily."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise RunError(f"{folder}: not a folder")
+    info = _read_json(folder / RUN_FILE)
+    if not isinstance(info, dict) or info.get("status") not in STATUSES:
+        raise RunError(f"{folder / RUN_FILE}: corrupt (no valid 'status')")
+    config = _read_json(folder / "config.json")
+    summary = _read_json(folder / "summary.json") if (folder / "summary.json").exists() else {}
+    files = {}
+    for npz in sorted(folder.glob("*.npz")):
+        _check_npz(npz)
+        files[npz.stem] = npz
+    events = _read_json(folder / "events.json") if (folder / "events.json").exists() else []
+    schema = _read_json(folder / "schema.json") if (folder / "schema.json").exists() else {}
+    return Run(path=folder, info=info, config=config, summary=summary, files=files, events=events,
+               schema=schema)

@@ -1,0 +1,37 @@
+"""What a task is: one experiment kind, everything about it in one object.
+
+A task has a typed config (a strict dataclass, :mod:`snn_rat.core.config`), names the
+other files its overrides may address (``arena``, ``robot``, ``circuit``, ``bindings``),
+runs into a run folder, says what its summary means on the command line, draws its
+figures from the saved run, and aggregates summaries over seeds.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable
+
+
+def _no_lines(run) -> list[str]:
+    return []
+
+
+def _no_aggregate(summaries: dict[int, dict], config: dict | None = None) -> dict:
+    return {}
+
+
+@dataclass(frozen=True)
+class Task:
+    """``run(cfg, seed, run_dir, progress=..., overrides=...)`` fills ``run_dir``;
+    ``check(cfg, overrides)`` loads the files the config names, so bad values fail before
+    any folder exists; ``figures(run)`` returns the PNG paths it drew."""
+
+    kind: str
+    config: type
+    run: Callable[..., None]
+    figures: Callable[[Any], list[Path]]
+    files: tuple[str, ...] = ()
+    check: Callable[..., Any] | None = None
+    summary_lines: Callable[[Any], list[str]] = _no_lines
+    aggregate: Callable[..., dict] = _no_aggregate   # (summaries by seed, experiment config)

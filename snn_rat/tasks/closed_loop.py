@@ -1,0 +1,351 @@
+"""The closed-loop protocol (``kind = "closed_loop"``; ``"associative_learning"`` is its
+earlier name): phases of the circuit driving the robot, one after another.
+
+Each phase starts the robot at the arena's start pose and says which props stand
+(``bumpers``), whether the vibration inputs are on, whether plasticity is on, and which
+weights it starts from: ``initial`` (the circuit file's) or ``learned`` (where the last
+phase that learned left them), optionally quantised to ``weight_bits`` as a chip stores
+them.  Phases sharing a ``streams`` name draw the same noise.  The paper's experiment
+(``experiments/associative_learning.toml``) is training, test and control; the paper's
+avoidance figure is one phase with bumpers and no learning.
+
+The task owns the zone metric (entries into the arena's red zone, computed from the true
+pose after each phase) and the summary; the loop (:mod:`snn_rat.loop`) owns the tick.
+"""
+
+from __future__ import annotations
+
+import statistics
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..analysis.behaviour import distance_to_arc, onsets, zone_entries
+from ..control.behaviour import BehaviourSpec
+from ..core import seeding
+from ..core.config import ConfigError, to_dict
+from ..core.timebase import is_multiple
+from ..results import store
+from ..results.schema import Stream, streams_for
+from .base import Task
+
+KINDS = ("closed_loop", "associative_learning")
+FILES = ("arena", "robot", "circuit", "bindings")
+ZONE_STREAM = Stream("in_zone", "bool", "tick", "the true position lies in the arena's red zone")
+
+
+@dataclass(frozen=True)
+class PhaseSpec:
+    """One phase of a protocol.  ``weight``: ``initial`` (the circuit file's) or
+    ``learned`` (the plastic weights at the end of the last phase that learned)."""
+
+    duration_s: float
+    bumpers: bool = True
+    vibration: bool = True
+    plasticity: bool = True
+    weight: str = "initial"
+    weight_bits: int = 0  # > 0: weights quantised as a chip stores them (snn_rat.model.quantize)
+    streams: str = ""     # name of the phase's random streams (world, behaviour); the phase's own by default
+
+    def validate(self, check) -> None:
+        check.positive(self, "duration_s")
+        check.that(self.weight_bits == 0 or 2 <= self.weight_bits <= 16, "weight_bits",
+                   f"must be 0 (float) or 2-16 (got {self.weight_bits})")
+        check.that(self.weight in ("initial", "learned"), "weight",
+                   f"must be 'initial' or 'learned' (got {self.weight!r})")
+
+
+def _default_phases() -> dict[str, PhaseSpec]:
+    return {"training": PhaseSpec(360.0, bumpers=True, vibration=True, plasticity=True, weight="initial"),
+            "test": PhaseSpec(180.0, bumpers=False, vibration=False, plasticity=False, weight="learned"),
+            "control": PhaseSpec(180.0, bumpers=False, vibration=False, plasticity=False, weight="initial")}
+
+
+@dataclass(frozen=True)
+class ClosedLoopExperiment:
+    kind: str
+    name: str = "associative_learning"
+    description: str = ""
+    seed: int = 0
+    arena: str = "open_field"
+    robot: str = "rat_bot"
+    circuit: str = "associative"
+    bindings: str = "associative"      # experiments/bindings/<name>.toml: sensors -> neurons -> actuators
+    backend: str = "brian2"
+    set: tuple[str, ...] = ()          # overrides of the arena, robot, circuit and bindings files
+    dt_s: float | None = None          # neural time step; the circuit file's by default
+    parallel: bool = True              # the world in its own process
+    gui: bool = False
+    phases: dict[str, PhaseSpec] = field(default_factory=_default_phases)
+    behaviour: BehaviourSpec = field(default_factory=BehaviourSpec)
+
+    def validate(self, check) -> None:
+        check.that(self.kind in KINDS, "kind", f"must be one of {KINDS} for this experiment")
+        check.that(self.seed >= 0, "seed", f"must be >= 0 (got {self.seed})")
+        check.that(len(self.phases) > 0, "phases", "must define at least one phase")
+        if self.dt_s is not None:
+            check.that(self.dt_s > 0, "dt_s", f"must be > 0 (got {self.dt_s})")
+        learned = False
+        for name, p in self.phases.items():
+            check.that(not (p.weight == "learned" and not learned), f"phases.{name}.weight",
+                       "is 'learned' but no earlier phase has plasticity = true")
+            learned = learned or p.plasticity
+        for i, item in enumerate(self.set):
+            head = item.split("=", 1)[0].split(".")[0]
+            check.that(head in FILES and "=" in item, f"set[{i}]",
+                       f"must be '<file>.KEY=VALUE' with <file> one of {', '.join(FILES)} (got {item!r})")
+
+
+@dataclass(frozen=True)
+class Files:
+    """The resolved files an experiment names."""
+
+    arena: object
+    robot: object
+    urdf: object
+    circuit: object
+    bindings: object
+
+
+def resolve_files(exp: ClosedLoopExperiment, overrides: tuple[str, ...] = ()) -> Files:
+    """Load the arena, robot, circuit and bindings the experiment names, with its own
+    ``set`` and then the command line's overrides applied; check that they fit together."""
+    from ..interface.bindings import load_bindings
+    from ..model.circuit import load_circuit
+    from ..worlds.pybullet.spec import load_arena, load_robot
+
+    ov = tuple(exp.set) + tuple(overrides)
+    arena = load_arena(exp.arena, ov)
+    robot, urdf = load_robot(exp.robot, ov)
+    circuit = load_circuit(exp.circuit, ov)
+    bindings = load_bindings(exp.bindings, ov)
+    bindings.check_circuit(circuit, f"bindings {exp.bindings!r} with circuit {exp.circuit!r}")
+    dt, key = (exp.dt_s, "dt_s") if exp.dt_s is not None else (circuit.dt_s, "circuit.dt_s")
+    if not is_multiple(robot.physics.control_period_s, dt):
+        raise ConfigError("experiment", key, f"must divide the control period "
+                          f"{robot.physics.control_period_s} s into whole steps (got {dt})")
+    if exp.behaviour.backup_speed_m_s > robot.max_wheel_speed_m_s:
+        raise ConfigError("experiment", "behaviour.backup_speed_m_s",
+                          f"must not exceed robot.max_wheel_speed_m_s={robot.max_wheel_speed_m_s}")
+    return Files(arena, robot, urdf, circuit, bindings)
+
+
+def make_loop(exp: ClosedLoopExperiment, seed: int = 0, overrides: tuple[str, ...] = (),
+              parallel: bool | None = None, files: Files | None = None):
+    """The closed loop of an experiment: its backend, world, encoder, perception and
+    controller.  Returns ``(loop, files)``."""
+    from ..backends import make_backend
+    from ..control.avoidance import AvoidanceController
+    from ..interface.encoder import Encoder
+    from ..loop import ClosedLoop
+    from ..perception.percept import Perception
+    from ..worlds.pybullet.factory import make_world
+
+    f = files or resolve_files(exp, overrides)
+    circuit, bindings = f.circuit, f.bindings
+    T = f.robot.physics.control_period_s
+    world = make_world(f.arena, f.robot, f.urdf, parallel=exp.parallel if parallel is None else parallel,
+                       gui=exp.gui)
+    try:
+        backend = make_backend(exp.backend, circuit, dt_s=exp.dt_s, tick_period_s=T)
+        controller = AvoidanceController(
+            spec=exp.behaviour, cruise_m_s=f.robot.cruise_speed_m_s,
+            wheel_separation_m=f.robot.wheel_separation_m,
+            motion_idx=circuit.index(bindings.actuator("avoidance")),
+            cause_idx={c: tuple(circuit.index(k) for k in bindings.of_channel(c)) for c in ("vibration", "color")})
+        loop = ClosedLoop(backend, world, Encoder.from_bindings(circuit, bindings),
+                          Perception(bindings.colors(), exp.behaviour.wall_sector_deg), controller,
+                          circuit.plastic_labels())
+    except BaseException:
+        world.close()
+        raise
+    return loop, f
+
+
+def phase_weights(phase: PhaseSpec, circuit, learned: np.ndarray | None) -> np.ndarray | None:
+    """The weights a phase starts from (``None``: the circuit file's)."""
+    weights = None
+    if phase.weight == "learned":
+        if learned is None:
+            raise ValueError("the phase wants the learned weights, but no earlier phase learned")
+        weights = learned
+    if phase.weight_bits:
+        from ..model.quantize import quantize_spec_weights
+
+        base = weights if weights is not None else np.array(circuit.initial_weights())
+        weights = quantize_spec_weights(circuit, base, phase.weight_bits)
+    return weights
+
+
+def run_phase(loop, files: Files, name: str, phase: PhaseSpec, seed: int, learned: np.ndarray | None = None,
+              progress=None):
+    """Run one phase on ``loop`` and add the task's zone stream; returns its
+    :class:`~snn_rat.results.schema.PhaseData` (raises ``loop.Interrupted`` on Ctrl-C, with
+    the zone stream added to what it carries)."""
+    from ..loop import Interrupted
+
+    streams = phase.streams or name  # phases sharing a stream name meet the same noise
+    try:
+        rec = loop.run_phase(name, phase.duration_s, world_seed=seeding.int_seed(seed, f"world/{streams}"),
+                             rng=seeding.rng(seed, f"behaviour/{streams}"),
+                             world_options={"bumpers": phase.bumpers},
+                             weights=phase_weights(phase, files.circuit, learned),
+                             learning=phase.plasticity, vibration_on=phase.vibration, progress=progress)
+    except Interrupted as stop:
+        _add_zone(stop.record, files.arena)
+        raise
+    _add_zone(rec, files.arena)
+    return rec
+
+
+def _add_zone(rec, arena) -> None:
+    tk = rec.ticks
+    tk["in_zone"] = np.array([arena.in_zone(x, y) for x, y in zip(tk["x"], tk["y"])], dtype=float)
+
+
+def run(exp: ClosedLoopExperiment, seed: int, run_dir, progress=None, overrides: tuple[str, ...] = ()) -> None:
+    """Run every phase into ``run_dir``: ``phase_<name>.npz`` per phase, ``events.json``,
+    ``schema.json``, ``summary.json``; the resolved files go into ``config.json``."""
+    from ..loop import Interrupted
+
+    loop, f = make_loop(exp, seed, overrides)
+    cfg = store.read_json(run_dir / "config.json")
+    cfg.update(arena=to_dict(f.arena), robot=to_dict(f.robot), urdf=str(f.urdf), circuit=to_dict(f.circuit),
+               bindings=to_dict(f.bindings))
+    store.write_json(run_dir / "config.json", cfg)
+    store.write_json(run_dir / "schema.json", {"streams": streams_for(f.bindings.colors(), (ZONE_STREAM,))})
+    records, events, learned = [], [], None
+    try:
+        for name, phase in exp.phases.items():
+            try:
+                rec = run_phase(loop, f, name, phase, seed, learned, progress)
+            except Interrupted as stop:
+                _save(run_dir, stop.record, records, events, f, exp)
+                raise KeyboardInterrupt from None
+            if phase.plasticity:
+                learned = loop.backend.weights()
+            records.append(rec)
+            _save(run_dir, rec, records[:-1], events, f, exp, summary=False)
+    finally:
+        loop.close()
+    store.write_json(run_dir / "summary.json", summarize(records, f.arena, exp))
+
+
+def _save(run_dir, rec, before: list, events: list, f: Files, exp, summary: bool = True) -> None:
+    store.write_arrays(run_dir / f"phase_{rec.name}.npz", rec.arrays())
+    events.extend(rec.events)
+    store.write_json(run_dir / "events.json", events)
+    if summary:
+        store.write_json(run_dir / "summary.json", summarize(before + [rec], f.arena, exp))
+
+
+# --------------------------------------------------------------------------- metrics
+
+
+def summarize(records: list, arena, exp: ClosedLoopExperiment) -> dict:
+    """The metrics of ``summary.json``: per phase, and at the top level the weights of the
+    first phase that learned and the zone and colour measures of every phase that did not."""
+    out: dict = {"phases": {}, "real_time_factor": None}
+    robot_s = wall_s = 0.0
+    for rec in records:
+        tk = rec.ticks
+        t = tk["t"]
+        dur = rec.duration_s
+        robot_s += dur
+        wall_s += rec.wall_s
+        causes = {"vibration": 0, "color": 0, "other": 0}
+        for ev in rec.events:
+            causes[ev["cause"]] = causes.get(ev["cause"], 0) + 1
+        bumps = onsets(tk["bumper_contact"])
+        dist = distance_to_arc(tk["x"], tk["y"], arena) if len(t) else np.array([np.inf])
+        pw = tk["plastic_weights"]
+        w = pw[:, 0] if pw.shape[1] else np.zeros(0)
+        p = {"duration_s": dur, "complete": rec.complete,
+             "avoidances": causes, "avoidances_total": len(rec.events),
+             "bumper_contacts": int(bumps.size),
+             "red_zone_entries": zone_entries(tk["in_zone"], t),
+             "closest_to_red_wall_m": float(np.min(dist)),
+             "weight_start": float(w[0]) if len(w) else None,
+             "weight_end": float(w[-1]) if len(w) else None,
+             "plastic_weights_end": {lab: float(pw[-1, j]) for j, lab in enumerate(rec.plastic_labels)} if len(pw) else {},
+             "spikes": {n: int(np.sum(rec.spike_i == i)) for i, n in enumerate(rec.names)},
+             "real_time_factor": dur / rec.wall_s if rec.wall_s > 0 else None,
+             "wall_s": rec.wall_s}
+        if dur > 0:
+            third = dur / 3
+            first = np.sum(t[bumps] < third) / (third / 60)
+            last = np.sum(t[bumps] >= 2 * third) / (third / 60)
+            p["bumper_contacts_per_min_first_third"] = float(first)
+            p["bumper_contacts_per_min_last_third"] = float(last)
+            if bumps.size:
+                p["first_bumper_contact_s"] = float(t[bumps[0]])
+                p["weight_before_first_contact"] = float(w[bumps[0]]) if len(w) else None
+        out["phases"][rec.name] = p
+    out["real_time_factor"] = robot_s / wall_s if wall_s > 0 else None
+    ph = out["phases"]
+    learning = [n for n, spec in exp.phases.items() if spec.plasticity and n in ph]
+    if learning:
+        out["weight_start"] = ph[learning[0]]["weight_start"]
+        out["weight_end"] = ph[learning[0]]["weight_end"]
+    for name, spec in exp.phases.items():
+        if name in ph and not spec.plasticity:
+            out[f"{name}_red_zone_entries"] = ph[name]["red_zone_entries"]
+            out[f"{name}_closest_to_red_wall_m"] = ph[name]["closest_to_red_wall_m"]
+            out[f"{name}_color_avoidances"] = ph[name]["avoidances"]["color"]
+    return out
+
+
+def _learning_phase(config: dict) -> str | None:
+    return next((n for n, p in config.get("phases", {}).items() if p.get("plasticity")), None)
+
+
+def summary_lines(run) -> list[str]:
+    """What the command line prints after a run."""
+    s = run.summary
+    out = []
+    if s.get("weight_start") is not None:
+        first = _learning_phase(run.config.get("experiment", {}))
+        out.append(f"plastic weight {run.config['circuit']['plastic'][0]['pre']} -> "
+                   f"{run.config['circuit']['plastic'][0]['post']}: {s['weight_start']:.3f} at the start of "
+                   f"{first}, {s['weight_end']:.3f} at its end")
+    for name, p in s.get("phases", {}).items():
+        a = p["avoidances"]
+        out.append(f"{name}: {a['vibration']} avoidances by vibration, {a['color']} by colour; "
+                   f"{p['red_zone_entries']} red-zone entries, {p['bumper_contacts']} bumper contacts")
+    if s.get("real_time_factor"):
+        out.append(f"{s['real_time_factor']:.1f}x real time")
+    return out
+
+
+def aggregate(summaries: dict[int, dict], config: dict | None = None) -> dict:
+    """Medians over seeds of what the paper's claims rest on: contacts per minute and the
+    end weight of the first phase that learned; zone entries and colour avoidances (with
+    their minimum) of every phase that did not."""
+    rows = [s.get("phases", {}) for s in summaries.values()]
+    if not rows:
+        return {}
+    phases = (config or {}).get("phases") or {n: {} for n in rows[0]}
+    learn = [n for n, p in phases.items() if p.get("plasticity")] if config else [n for n in rows[0] if n == "training"]
+    out: dict = {"median": {}}
+    if learn and all(learn[0] in r for r in rows):
+        tr = [r[learn[0]] for r in rows]
+        out["median"]["bumper_contacts_per_min_first_third"] = statistics.median(t["bumper_contacts_per_min_first_third"] for t in tr)
+        out["median"]["bumper_contacts_per_min_last_third"] = statistics.median(t["bumper_contacts_per_min_last_third"] for t in tr)
+        out["median"]["weight_end"] = statistics.median(t["weight_end"] for t in tr)
+    for ph in phases:
+        if ph in learn or not all(ph in r for r in rows):
+            continue
+        out["median"][f"{ph}_red_zone_entries"] = statistics.median(r[ph]["red_zone_entries"] for r in rows)
+        out["median"][f"{ph}_color_avoidances"] = statistics.median(r[ph]["avoidances"]["color"] for r in rows)
+        out[f"min_{ph}_color_avoidances"] = min(r[ph]["avoidances"]["color"] for r in rows)
+    return out
+
+
+def figures(run):
+    from ..plots.closed_loop import save_loop_figures
+
+    return save_loop_figures(run)
+
+
+TASK = Task(kind="closed_loop", config=ClosedLoopExperiment, run=run, figures=figures, files=FILES,
+            check=resolve_files, summary_lines=summary_lines, aggregate=aggregate)

@@ -1,0 +1,88 @@
+"""Digests of every value a run saves, for the experiments the redesign must not change.
+
+``python tests/reference/make_reference.py OUT.json`` runs each case below through the
+public API (``snn_rat.run_experiment``, the same call on every version of the package) and
+writes, per case, the summary and events with the wall-clock fields left out and, for
+every array of every ``.npz`` file, its dtype, shape and SHA-256.  ``reference.json`` was
+made this way from commit 2886f07; ``tests/test_reference.py`` runs the same cases on the
+current code and compares.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+SHORT = {
+    "associative_learning": ["phases.training.duration_s=60", "phases.test.duration_s=30",
+                             "phases.control.duration_s=30"],
+    "vibration_avoidance": ["phases.avoidance.duration_s=60"],
+    "quantisation": ["phases.training.duration_s=60"]
+    + [f"phases.{p}.duration_s=30" for p in ("test_float", "test_8bit", "test_6bit", "test_4bit", "control")],
+    "grid_cell_fields": ["walk.duration_s=120"],
+}
+SEEDS = (0, 3)
+# the world demo ran through the command line (`snn-rat world --out DIR --seed N`) at 2886f07
+CASES = [(name, seed) for name in (*SHORT, "world_demo") for seed in SEEDS]
+# measured on the wall clock, so never the same twice
+WALL_CLOCK = ("real_time_factor", "wall_s")
+
+
+def strip_wall_clock(obj):
+    if isinstance(obj, dict):
+        return {k: strip_wall_clock(v) for k, v in obj.items() if k not in WALL_CLOCK}
+    if isinstance(obj, list):
+        return [strip_wall_clock(v) for v in obj]
+    return obj
+
+
+def array_digest(a: np.ndarray) -> dict:
+    a = np.ascontiguousarray(a)
+    return {"dtype": a.dtype.str, "shape": list(a.shape), "sha256": hashlib.sha256(a.tobytes()).hexdigest()}
+
+
+def digest_folder(folder: Path) -> dict:
+    """Digests of a run folder as saved: summary, events, every array (wall-clock ones out)."""
+    folder = Path(folder)
+    summary = json.loads((folder / "summary.json").read_text())
+    events_path = folder / "events.json"
+    events = json.loads(events_path.read_text()) if events_path.exists() else []
+    arrays = {}
+    for npz in sorted(folder.glob("*.npz")):
+        with np.load(npz, allow_pickle=False) as data:
+            for key in sorted(data.files):
+                if key.startswith("timing_") or key in WALL_CLOCK:
+                    continue
+                arrays[f"{npz.stem}/{key}"] = array_digest(data[key])
+    return {"summary": strip_wall_clock(summary), "events": events, "arrays": arrays}
+
+
+def run_case(name: str, seed: int, root: Path) -> dict:
+    out = Path(root) / f"{name}-{seed}"
+    if name == "world_demo":
+        from snn_rat.cli import main
+
+        assert main(["world", "--out", str(out), "--seed", str(seed)]) == 0
+    else:
+        import snn_rat
+
+        snn_rat.run_experiment(name, out=out, seed=seed, overrides=SHORT[name], figures=False)
+    return digest_folder(out)
+
+
+def main(path: str) -> None:
+    result = {"made_from": "2886f07", "cases": {}}
+    with tempfile.TemporaryDirectory() as tmp:
+        for name, seed in CASES:
+            result["cases"][f"{name}/{seed}"] = run_case(name, seed, Path(tmp))
+            print(f"{name} seed {seed}: done", flush=True)
+    Path(path).write_text(json.dumps(result, indent=1, sort_keys=True) + "\n")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1])

@@ -1,0 +1,69 @@
+"""The redesign changed no result: every case recorded at 2886f07 (tests/reference/) runs
+again and every summary value, event and saved array comes out bit for bit the same.
+
+Deliberate changes, each checked here rather than skipped:
+
+- the plastic weight trace ``tick_weight`` is now ``tick_plastic_weights``, one column per
+  plastic synapse; its one column must equal the old trace bit for bit;
+- new arrays (``plastic_labels``, ``colors``, ``tick_plastic_weights``) and new summary
+  keys (``plastic_weights_end`` per phase, and the zone / colour highlights of every
+  phase without plasticity, not only of ``test`` and ``control``) are listed in ADDED;
+  nothing else may appear.
+"""
+
+import json
+import re
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+HERE = Path(__file__).parent / "reference"
+sys.path.insert(0, str(HERE))
+from make_reference import CASES, array_digest, digest_folder  # noqa: E402
+
+REFERENCE = json.loads((HERE / "reference.json").read_text())["cases"]
+RENAMED = {"tick_weight": ("tick_plastic_weights", 0)}   # old 1-D array -> (new array, column)
+ADDED_ARRAYS = re.compile(r"phase_\w+/(plastic_labels|colors|tick_plastic_weights)$")
+ADDED_SUMMARY = re.compile(r"^(phases\.\w+\.plastic_weights_end"
+                           r"|\w+_(red_zone_entries|closest_to_red_wall_m|color_avoidances))$")
+
+
+def flatten(d, prefix=""):
+    out = {}
+    for k, v in d.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict) and v and not key.endswith("plastic_weights_end"):
+            out.update(flatten(v, key + "."))
+        else:
+            out[key] = v
+    return out
+
+
+@pytest.mark.parametrize("name,seed", CASES, ids=[f"{n}-{s}" for n, s in CASES])
+def test_redesign_reproduces_the_recorded_run_bit_for_bit(tmp_path, name, seed):
+    import snn_rat
+    from make_reference import SHORT, run_case
+
+    ref = REFERENCE[f"{name}/{seed}"]
+    got = run_case(name, seed, tmp_path)
+    out = tmp_path / f"{name}-{seed}"
+    for key, want in ref["arrays"].items():
+        stem, _, array = key.partition("/")
+        if array in RENAMED:
+            new, col = RENAMED[array]
+            with np.load(out / f"{stem}.npz") as data:
+                assert array_digest(data[new][:, col]) == want, key
+        else:
+            assert got["arrays"].get(key) == want, key
+    extra = set(got["arrays"]) - set(ref["arrays"])
+    assert all(ADDED_ARRAYS.match(k) for k in extra), sorted(k for k in extra if not ADDED_ARRAYS.match(k))
+    a, b = flatten(ref["summary"]), flatten(got["summary"])
+    for key, want in a.items():
+        assert key in b, f"summary lost {key}"
+        assert b[key] == want, f"summary {key}: {b[key]!r} != {want!r}"
+    added = set(b) - set(a)
+    assert all(ADDED_SUMMARY.match(k) for k in added), sorted(k for k in added if not ADDED_SUMMARY.match(k))
+    assert got["events"] == ref["events"]
+    assert snn_rat.load_run(out).complete
