@@ -4,11 +4,10 @@
 import numpy as np
 import pytest
 
-from snn_rat.results import store as record
-from snn_rat.tasks.closed_loop import make_loop, summarize
 from snn_rat.cli import main
 from snn_rat.experiment import load_experiment, run_experiment
-from snn_rat.tasks.closed_loop import PhaseSpec
+from snn_rat.results import store as record
+from snn_rat.tasks.closed_loop import PhaseSpec, make_loop, run_phase, summarize
 
 TRAIN = PhaseSpec(30.0, bumpers=True, vibration=True, plasticity=True)
 TEST = PhaseSpec(40.0, bumpers=False, vibration=False, plasticity=False, weight="learned")
@@ -26,7 +25,7 @@ def training(exp):
     for parallel in (True, False):
         loop, files = make_loop(exp, 3, parallel=parallel)
         try:
-            runs[parallel] = (loop.run_phase("training", TRAIN), files, loop.circuit.weights())
+            runs[parallel] = (run_phase(loop, files, "training", TRAIN, 3), files, loop.backend.weights())
         finally:
             loop.close()
     return runs
@@ -48,18 +47,18 @@ def test_weight_does_not_move_before_the_first_bump_and_steps_up_at_it(training)
     bumps = np.flatnonzero(tk["bumper_contact"] > 0)
     assert bumps.size, "the robot should reach the bumpers in 30 s"
     first = bumps[0]
-    w0 = tk["weight"][0]
-    assert np.all(tk["weight"][:first + 1] == w0)      # not a bit of change before the bump
-    assert tk["weight"][-1] > w0 + 0.05                 # the exposure raised it
+    w = tk["plastic_weights"][:, 0]
+    assert np.all(w[:first + 1] == w[0])               # not a bit of change before the bump
+    assert w[-1] > w[0] + 0.05                          # the exposure raised it
     causes = [e["cause"] for e in rec.events]
     assert causes and causes[0] == "vibration"
 
 
 def test_sensor_to_motor_latency_is_exactly_one_tick(training):
-    rec, (arena, robot, _, circuit), _ = training[True]
+    rec, files, _ = training[True]
     tk = rec.ticks
-    i_motion = circuit.index("motion")
-    over = np.flatnonzero(tk["vibration_peak"] > circuit.coding.vibration_threshold_m_s2)
+    i_motion = files.circuit.index("motion")
+    over = np.flatnonzero(tk["vibration_peak"] > files.bindings.inputs["vibration"].threshold_m_s2)
     j = over[0]                                          # first observation over threshold
     assert tk["mode"][j] == 0                           # exploring when it happens
     assert np.all(tk["counts"][:j, i_motion] == 0)       # motion silent before
@@ -70,17 +69,16 @@ def test_sensor_to_motor_latency_is_exactly_one_tick(training):
 
 
 def test_trained_robot_turns_at_red_without_any_vibration(exp):
-    loop, (arena, *_) = make_loop(exp, 1, parallel=True)
+    loop, files = make_loop(exp, 1, parallel=True)
     try:
-        learned = np.array([s.weight for s in loop.spec.synapses])
-        learned[loop.spec.plastic_index()] = 1.2
-        loop.learned = learned
-        trained = loop.run_phase("test", TEST)
-        control = loop.run_phase("control", PhaseSpec(40.0, bumpers=False, vibration=False,
-                                                      plasticity=False, weight="initial"))
+        learned = np.array(files.circuit.initial_weights())
+        learned[files.circuit.plastic_indices()[0]] = 1.2
+        trained = run_phase(loop, files, "test", TEST, 1, learned)
+        control = run_phase(loop, files, "control", PhaseSpec(40.0, bumpers=False, vibration=False,
+                                                               plasticity=False, weight="initial"), 1)
     finally:
         loop.close()
-    s = summarize([trained, control], arena, exp)["phases"]
+    s = summarize([trained, control], files.arena, exp)["phases"]
     assert s["test"]["avoidances"]["color"] >= 1 and s["test"]["avoidances"]["vibration"] == 0
     assert s["control"]["avoidances_total"] == 0
     assert s["test"]["spikes"]["vibration"] == 0 and s["test"]["bumper_contacts"] == 0
@@ -92,13 +90,12 @@ def test_halving_the_neural_dt_barely_changes_the_outcome(exp):
 
     out = {}
     for dt in (0.001, 0.0005):
-        loop, _ = make_loop(replace(exp, dt_s=dt), 2, parallel=True)
+        loop, files = make_loop(replace(exp, dt_s=dt), 2, parallel=True)
         try:
-            learned = np.array([s.weight for s in loop.spec.synapses])
-            learned[loop.spec.plastic_index()] = 1.2
-            loop.learned = learned
-            out[dt] = loop.run_phase("test", PhaseSpec(20.0, bumpers=False, vibration=False,
-                                                       plasticity=False, weight="learned"))
+            learned = np.array(files.circuit.initial_weights())
+            learned[files.circuit.plastic_indices()[0]] = 1.2
+            out[dt] = run_phase(loop, files, "test", PhaseSpec(20.0, bumpers=False, vibration=False,
+                                                                plasticity=False, weight="learned"), 2, learned)
         finally:
             loop.close()
     a, b = out[0.001], out[0.0005]
@@ -155,5 +152,6 @@ def test_a_run_has_its_figures_and_loads_back_by_name(tmp_path):
     spikes = back.spikes("training")
     assert set(spikes) == {n["name"] for n in run.config["circuit"]["neurons"]}
     assert spikes["motion"].size > 0 and back.events and back.events[0]["cause"] == "vibration"
-    assert back.summary["weight_end"] == pytest.approx(float(back.phase("training")["tick_weight"][-1]))
-    assert back.config["circuit"]["plasticity"]["eta"] == pytest.approx(3e-4)  # resolved config saved
+    assert back.summary["weight_end"] == pytest.approx(float(back.phase("training").column("plastic_weights", "color->motion")[-1]))
+    assert back.config["circuit"]["plastic"][0]["eta"] == pytest.approx(3e-4)  # resolved config saved
+    assert back.unit("x") == "m" and back.unit("red_fraction") == "1" and back.unit("in_zone") == "bool"

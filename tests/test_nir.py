@@ -54,7 +54,7 @@ def test_graph_shapes_names_and_conventions():
     assert g.nodes["vibration_to_motion"].weight[0, 0] == pytest.approx(1.5 * 0.02)
     assert g.nodes["grid_to_place"].weight[0, 1] == pytest.approx(0.2 * 0.05)  # grid_1 -> place_0
     assert g.nodes["grid_to_place"].weight[0, 0] == 0.0                       # grid_0 !-> place_0
-    oja = meta["plasticity"]
+    (oja,) = meta["plasticity"]
     assert oja["pre"] == "color" and oja["post"] == "motion" and oja["node"] == "color_to_motion"
     assert oja["sum_of_products"] == "dw = eta*y0*x1 - eta*y0*y1*w"
     assert oja["tau_pre_s"] == 0.5 and oja["eta"] == pytest.approx(3e-4)
@@ -71,7 +71,7 @@ def test_quantisation_uses_few_bits_and_a_shared_exponent():
         assert np.allclose(m, np.round(m)) and np.max(np.abs(m)) <= 2 ** (bits - 1) - 1
         assert np.max(np.abs(q - w)) <= 2.0 ** e / 2 + 1e-12
     q8 = quantize_spec_weights(SPEC, np.array([s.weight for s in SPEC.synapses]), 8)
-    k = SPEC.plastic_index()
+    (k,) = SPEC.plastic_indices()
     assert q8[k] == pytest.approx(0.05, rel=0.01)  # its own group: a small weight survives
     g = to_nir(SPEC, weight_bits=4)
     assert decode_metadata(g.metadata)["weight_bits"] == 4
@@ -89,8 +89,10 @@ def trained_run(tmp_path_factory):
 
 def test_export_from_a_trained_run_carries_the_learned_weight(trained_run, tmp_path):
     spec, w, source = run_snapshot(trained_run, "end")
-    learned = float(trained_run.phase("training")["tick_weight"][-1])
-    assert learned > spec.initial_weight() + 0.05
+    learned = float(trained_run.phase("training").column("plastic_weights", "color->motion")[-1])
+    (k,) = spec.plastic_indices()
+    w0 = spec.initial_weights()[k]
+    assert learned > w0 + 0.05 and w[k] == learned
     out = tmp_path / "trained.nir"
     assert main(["export", "nir", "--run", str(trained_run.path), "-o", str(out)]) == 0
     g = read(out)
@@ -99,10 +101,20 @@ def test_export_from_a_trained_run_carries_the_learned_weight(trained_run, tmp_p
     assert decode_metadata(g.metadata)["source"]["at"] == "end"
     start = tmp_path / "start.nir"
     assert main(["export", "nir", "--run", str(trained_run.path), "--at", "start", "-o", str(start)]) == 0
-    assert read(start).nodes["color_to_motion"].weight[0, 0] == pytest.approx(spec.initial_weight() * tau)
+    assert read(start).nodes["color_to_motion"].weight[0, 0] == pytest.approx(w0 * tau)
     # a time inside training gives the weight of that moment
     spec, w_mid, _ = run_snapshot(trained_run, "1.0")
-    assert w_mid[spec.plastic_index()] == pytest.approx(spec.initial_weight())
+    assert w_mid[k] == pytest.approx(w0)
+
+
+def test_a_circuit_with_two_plastic_synapses_exports_a_rule_for_each():
+    spec = load_circuit("two_colours")
+    g = to_nir(spec)
+    meta = decode_metadata(g.metadata)
+    assert [r["node"] for r in meta["plasticity"]] == ["color_red_to_motion", "color_blue_to_motion"]
+    for r in meta["plasticity"]:
+        assert isinstance(g.nodes[r["node"]], nir.Linear)
+    assert isinstance(g.nodes["color"], nir.Input) and list(g.nodes["color"].input_type.values())[0].tolist() == [2]
 
 
 def test_export_refuses_to_overwrite_and_rejects_bad_times(trained_run, tmp_path, capsys):

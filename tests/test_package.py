@@ -29,14 +29,14 @@ def test_installed_package_carries_its_data():
 
 # module (path under snn_rat/) allowed to import each heavy dependency
 HOMES = {
-    "brian2": ("circuit/brian",),
-    "pybullet": ("world/",),
-    "pybullet_utils": ("world/",),
-    "cv2": ("world/color.py",),
+    "brian2": ("backends/brian2.py",),
+    "pybullet": ("worlds/pybullet/",),
+    "pybullet_utils": ("worlds/pybullet/",),
+    "cv2": ("perception/color.py",),
     "matplotlib": ("plots/",),
-    "nir": ("circuit/nir", "circuit/snntorch_replay.py"),
-    "torch": ("circuit/snntorch_replay.py",),
-    "snntorch": ("circuit/snntorch_replay.py",),
+    "nir": ("export/nir.py", "backends/snntorch_replay.py"),
+    "torch": ("backends/snntorch_replay.py",),
+    "snntorch": ("backends/snntorch_replay.py",),
 }
 
 
@@ -64,7 +64,8 @@ def test_package_import_is_light():
     import subprocess
     import sys
 
-    code = ("import sys, snn_rat, snn_rat.cli, snn_rat.config, snn_rat.worlds.pybullet.spec; "
+    code = ("import sys, snn_rat, snn_rat.cli, snn_rat.core.config, snn_rat.worlds, snn_rat.worlds.pybullet.spec, "
+            "snn_rat.tasks, snn_rat.experiment, snn_rat.results, snn_rat.model.circuit, snn_rat.interface.bindings; "
             "print(sorted(m for m in ('brian2','pybullet','cv2','matplotlib') if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"

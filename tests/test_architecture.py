@@ -1,0 +1,157 @@
+"""The shape of the package: layers, protocols, tasks registered once, runs that work in
+pools, and a new circuit made from data alone."""
+
+import ast
+import multiprocessing as mp
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import snn_rat
+
+PKG = Path(snn_rat.__file__).resolve().parent
+SHORT = ("phases.training.duration_s=4", "phases.test.duration_s=2", "phases.control.duration_s=2")
+
+# Each top-level part of the package and its layer: a module may import from its own
+# layer or those below, never from a layer above.
+LAYERS = {
+    "core": 0,
+    "model": 1, "spatial": 1, "analysis": 1,
+    "interface": 2, "worlds": 2, "perception": 2, "control": 2, "results": 2,
+    "backends": 3, "loop": 4, "export": 4, "plots": 4,
+    "tasks": 5, "experiment": 6, "cli": 7, "__init__": 7,
+}
+
+
+def _part(rel: Path) -> str:
+    return rel.parts[0].removesuffix(".py")
+
+
+def _imports(path: Path):
+    """(absolute module inside snn_rat, imported names) of every import in ``path``."""
+    tree = ast.parse(path.read_text(), filename=str(path))
+    rel = path.relative_to(PKG).with_suffix("")
+    package = list(rel.parts[:-1]) if rel.name != "__init__" else list(rel.parts[:-1])
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package[: len(package) - (node.level - 1)]
+                mod = base + (node.module.split(".") if node.module else [])
+            elif node.module and node.module.startswith("snn_rat"):
+                mod = node.module.split(".")[1:]
+            else:
+                continue
+            yield mod, [a.name for a in node.names]
+        elif isinstance(node, ast.Import):
+            for a in node.names:
+                if a.name.startswith("snn_rat."):
+                    yield a.name.split(".")[1:], []
+
+
+def test_no_module_imports_from_a_layer_above_it():
+    bad = []
+    for path in PKG.rglob("*.py"):
+        rel = path.relative_to(PKG)
+        here = LAYERS[_part(rel)]
+        for mod, names in _imports(path):
+            if not mod:  # "from .. import __version__" and the like
+                targets = [names[0]] if names and names[0] in LAYERS else []
+            else:
+                targets = [mod[0]]
+            for t in targets:
+                if t in LAYERS and LAYERS[t] > here:
+                    bad.append(f"{rel} imports {'.'.join(mod) or names} (layer {LAYERS[t]} > {here})")
+    assert not bad, bad
+    assert {_part(p.relative_to(PKG)) for p in PKG.rglob("*.py")} <= set(LAYERS)
+
+
+def test_no_private_name_is_imported_across_modules():
+    bad = [f"{p.relative_to(PKG)}: {'.'.join(m)}.{n}" for p in PKG.rglob("*.py")
+           for m, names in _imports(p) for n in names if n.startswith("_") and not n.startswith("__")]
+    assert not bad, bad
+
+
+def test_every_registered_task_loads_and_the_old_kind_name_still_works(tmp_path):
+    from snn_rat.experiment import load_experiment
+    from snn_rat.tasks import REGISTRY, get_task
+
+    for kind in REGISTRY:
+        assert get_task(kind).kind == kind
+    assert get_task("associative_learning") is get_task("closed_loop")
+    old = tmp_path / "old.toml"
+    old.write_text('kind = "associative_learning"\nname = "old"\n[phases.a]\nduration_s = 1.0\n')
+    cfg, _, task = load_experiment(old)
+    assert task.kind == "closed_loop" and cfg.phases["a"].duration_s == 1.0
+    with pytest.raises(Exception, match="must be one of"):
+        bad = tmp_path / "bad.toml"
+        bad.write_text('kind = "nonsense"\n')
+        load_experiment(bad)
+
+
+def test_the_brian2_backend_follows_the_backend_protocol():
+    from snn_rat.backends import Backend, make_backend
+    from snn_rat.model.circuit import load_circuit
+
+    b = make_backend("brian2", load_circuit("associative"))
+    assert isinstance(b, Backend)
+    snap = b.snapshot()
+    assert snap["weights"].shape == (9,) and snap["v"].shape == (10,)
+    assert b.plastic_weights().tolist() == [0.05]
+    with pytest.raises(ValueError, match="unknown backend"):
+        make_backend("loihi9", load_circuit("associative"))
+
+
+def test_default_run_folders_are_unique(tmp_path):
+    from snn_rat.results.store import unique_run_dir
+
+    dirs = {unique_run_dir("x", tmp_path) for _ in range(50)}
+    assert len(dirs) == 50 and all(d.is_dir() for d in dirs)
+
+
+def _run_in_worker(out: str) -> dict:
+    run = snn_rat.run_experiment("associative_learning", out=out, seed=5, overrides=SHORT, figures=False)
+    return {"complete": run.complete, "x": run.phase("training").stream("x").tolist()}
+
+
+def _daemon_target(out: str, queue) -> None:
+    try:
+        queue.put(_run_in_worker(out))
+    except BaseException as exc:  # report it, so the test fails with the reason
+        queue.put({"error": repr(exc)})
+
+
+def test_a_run_completes_inside_a_daemonic_process_and_a_process_pool_worker(tmp_path):
+    ctx = mp.get_context("spawn")
+    queue = ctx.Queue()
+    p = ctx.Process(target=_daemon_target, args=(str(tmp_path / "daemon"), queue), daemon=True)
+    p.start()
+    in_daemon = queue.get(timeout=300)
+    p.join(timeout=60)
+    assert "error" not in in_daemon, in_daemon
+    with ProcessPoolExecutor(max_workers=1, mp_context=ctx) as pool:
+        in_pool = pool.submit(_run_in_worker, str(tmp_path / "pool")).result(timeout=300)
+    here = _run_in_worker(str(tmp_path / "here"))
+    assert in_daemon["complete"] and in_pool["complete"]
+    assert in_daemon["x"] == in_pool["x"] == here["x"]  # the same run, bit for bit, wherever it ran
+
+
+def test_two_colour_neurons_both_plastic_onto_motion_run_from_data_alone(tmp_path):
+    """circuits/two_colours.toml, experiments/bindings/two_colours.toml and
+    experiments/two_colours.toml: 30 s of closed loop with no code written for them."""
+    run = snn_rat.run_experiment("two_colours", out=tmp_path / "two", seed=3, figures=False,
+                                 overrides=("phases.training.duration_s=25", "phases.test.duration_s=5"))
+    tr = run.phase("training")
+    assert run.complete and [str(x) for x in tr["plastic_labels"]] == ["color_red->motion", "color_blue->motion"]
+    w = tr.stream("plastic_weights")
+    assert w.shape == (500, 2)
+    bumps = np.flatnonzero(tr.stream("bumper_contact") > 0)
+    assert bumps.size, "the robot should reach the bumpers in front of red"
+    assert w[-1, 0] > w[0, 0] + 0.05        # red was seen while the bumps drove motion
+    assert np.all(w[: bumps[0] + 1] == w[0])  # nothing learned before the first bump
+    assert tr.stream("blue_fraction").shape == (500,) and tr.stream("red_fraction").max() > 0.15
+    assert set(run.spikes("training")) == {"vibration", "color_red", "color_blue", "motion"}
+    assert run.summary["phases"]["training"]["plastic_weights_end"]["color_red->motion"] == w[-1, 0]
+    test = run.phase("test").stream("plastic_weights")
+    assert np.all(test == w[-1])  # frozen in the test, starting where training left both
