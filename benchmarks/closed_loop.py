@@ -23,8 +23,8 @@ import platform
 import time
 from dataclasses import replace
 
-from snn_rat.associative import make_loop
 from snn_rat.experiment import load_experiment
+from snn_rat.tasks.closed_loop import make_loop, run_phase
 
 
 def main() -> None:
@@ -38,14 +38,17 @@ def main() -> None:
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}; "
           f"world {'in this process' if args.local else 'in its own process'}")
     t_build = time.perf_counter()
-    loop, _ = make_loop(exp, args.seed, parallel=not args.local)
+    loop, files = make_loop(exp, args.seed, parallel=not args.local)
     print(f"network and world built in {time.perf_counter() - t_build:.1f} s")
     robot_s = wall_s = 0.0
     main_parts: dict[str, float] = {}
     ticks = 0
+    learned = None
     try:
         for name, phase in phases.items():
-            rec = loop.run_phase(name, phase)
+            rec = run_phase(loop, files, name, phase, args.seed, learned)
+            if phase.plasticity:
+                learned = loop.backend.weights()
             n = len(rec.ticks["t"])
             ticks += n
             robot_s += rec.duration_s

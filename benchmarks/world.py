@@ -17,8 +17,8 @@ import time
 
 import numpy as np
 
-from snn_rat.world import World
-from snn_rat.world.color import detect_colors
+from snn_rat.perception.color import detect_colors
+from snn_rat.worlds.pybullet.world import World
 
 
 def timeit(fn, n: int) -> np.ndarray:
@@ -43,22 +43,22 @@ def main() -> None:
 
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}")
     with World() as world:
-        world.reset(seed=0)
+        world.reset(0)
         c, robot = world.client, world.robot
         spec = world.robot_spec
         print(f"physics step {spec.physics.step_s * 1e3:.1f} ms, control period "
               f"{spec.physics.control_period_s * 1e3:.0f} ms, LiDAR {world.lidar.spec.n_rays} rays, "
               f"camera {spec.camera.width_px}x{spec.camera.height_px}, IMU {1 / spec.imu.period_s:.0f} Hz")
         report("physics step (stepSimulation)", timeit(c.stepSimulation, args.reps * 3))
-        world.reset(seed=0)
+        world.reset(0)
         report("LiDAR scan (one rayTestBatch + numpy)", timeit(lambda: world.lidar.scan(c, robot, 0.0), args.reps))
         report("camera frame (render only)", timeit(lambda: world.camera.render(c, robot), args.reps))
         img = world.camera.render(c, robot)
-        report("colour detection (OpenCV HSV)", timeit(lambda: detect_colors(img, world.colors, 60.0), args.reps * 3))
-        report("camera frame + colour detection", timeit(lambda: world.camera.capture(c, robot, 0.0), args.reps))
-        report("reset (rebuild arena and robot)", timeit(lambda: world.reset(seed=1), 10))
+        report("colour detection (OpenCV HSV)", timeit(lambda: detect_colors(img, ("red",), 60.0), args.reps * 3))
+        report("camera frame + colour detection", timeit(lambda: detect_colors(world.camera.capture(c, robot, 0.0).image, ("red",), 60.0), args.reps))
+        report("reset (rebuild arena and robot)", timeit(lambda: world.reset(1), 10))
 
-        world.reset(seed=0)
+        world.reset(0)
         ticks = args.ticks
         t0 = time.perf_counter()
         for _ in range(ticks):
