@@ -12,6 +12,7 @@ Deliberate changes, each checked here rather than skipped:
 """
 
 import json
+import math
 import re
 import sys
 from pathlib import Path
@@ -41,6 +42,17 @@ def flatten(d, prefix=""):
     return out
 
 
+def same(a, b) -> bool:
+    """Equal, with NaN equal to NaN (JSON keeps NaN as written)."""
+    if isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b):
+        return True
+    if isinstance(a, list) and isinstance(b, list):
+        return len(a) == len(b) and all(same(x, y) for x, y in zip(a, b))
+    if isinstance(a, dict) and isinstance(b, dict):
+        return a.keys() == b.keys() and all(same(a[k], b[k]) for k in a)
+    return a == b
+
+
 @pytest.mark.parametrize("name,seed", CASES, ids=[f"{n}-{s}" for n, s in CASES])
 def test_redesign_reproduces_the_recorded_run_bit_for_bit(tmp_path, name, seed):
     import snn_rat
@@ -62,7 +74,7 @@ def test_redesign_reproduces_the_recorded_run_bit_for_bit(tmp_path, name, seed):
     a, b = flatten(ref["summary"]), flatten(got["summary"])
     for key, want in a.items():
         assert key in b, f"summary lost {key}"
-        assert b[key] == want, f"summary {key}: {b[key]!r} != {want!r}"
+        assert same(b[key], want), f"summary {key}: {b[key]!r} != {want!r}"
     added = set(b) - set(a)
     assert all(ADDED_SUMMARY.match(k) for k in added), sorted(k for k in added if not ADDED_SUMMARY.match(k))
     assert got["events"] == ref["events"]
