@@ -22,7 +22,7 @@ import pytest
 
 HERE = Path(__file__).parent / "reference"
 sys.path.insert(0, str(HERE))
-from make_reference import CASES, array_digest, digest_folder  # noqa: E402
+from make_reference import CASES, array_digest, run_case  # noqa: E402
 
 REFERENCE = json.loads((HERE / "reference.json").read_text())["cases"]
 RENAMED = {"tick_weight": ("tick_plastic_weights", 0)}   # old 1-D array -> (new array, column)
@@ -56,7 +56,6 @@ def same(a, b) -> bool:
 @pytest.mark.parametrize("name,seed", CASES, ids=[f"{n}-{s}" for n, s in CASES])
 def test_redesign_reproduces_the_recorded_run_bit_for_bit(tmp_path, name, seed):
     import snn_rat
-    from make_reference import SHORT, run_case
 
     ref = REFERENCE[f"{name}/{seed}"]
     got = run_case(name, seed, tmp_path)

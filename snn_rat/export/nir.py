@@ -103,20 +103,20 @@ def to_nir(spec: CircuitSpec, weights: np.ndarray | None = None, *, inputs: str 
     return nir.NIRGraph(nodes=nodes, edges=edges, metadata=meta)
 
 
+def _groups(spec: CircuitSpec, names: set[str]) -> set[str]:
+    return {spec.neurons[spec.index(n)].group for n in names}
+
+
 def input_populations(spec: CircuitSpec) -> list[str]:
     """Populations no synapse drives: their neurons take their input from outside."""
-    driven = {spec.neurons[spec.index(s.post)].group for s in spec.synapses}
+    driven = _groups(spec, spec.driven())
     return [k for k in spec.populations() if k not in driven]
 
 
 def output_populations(spec: CircuitSpec) -> list[str]:
-    """Populations that are driven by synapses and project nowhere, in the order
-    ``motion``-like (fewest neurons) first."""
-    pops = spec.populations()
-    projecting = {spec.neurons[spec.index(s.pre)].group for s in spec.synapses}
-    inputs = set(input_populations(spec))
-    out = [k for k in pops if k not in projecting and k not in inputs]
-    return sorted(out, key=lambda k: len(pops[k]))
+    """Populations that are driven by synapses and project nowhere."""
+    driven, projecting = _groups(spec, spec.driven()), _groups(spec, spec.projecting())
+    return [k for k in spec.populations() if k in driven and k not in projecting]
 
 
 def metadata(spec: CircuitSpec, weights: np.ndarray, *, inputs: str, dt_s: float,

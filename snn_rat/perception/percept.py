@@ -1,15 +1,16 @@
 """One tick's perception: the colours in the camera frame and the LiDAR wall reflex.
 
 Colour detection runs on the frame itself (:mod:`snn_rat.perception.color`), so it works
-on a rendered frame as on a real camera's; a frame is analysed once, when it is new, and
-its result kept until the next frame arrives.
+on a rendered frame as on a real camera's.  Each sensor reading is analysed once, when it
+is new (its ``t`` changes), and the result kept until the next one arrives: the camera and
+the LiDAR run at 10 Hz, the tick at 20 Hz.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ..worlds.observation import Observation
+from ..worlds.observation import CameraFrame, LidarScan, Observation
 from .color import ColorBlob, detect_colors
 from .lidar import wall_steer
 
@@ -23,26 +24,44 @@ class Percept:
     wall: tuple[float, float]
 
 
-class Perception:
-    """Turns observations into percepts; remembers the last frame's colours."""
+class FrameColors:
+    """The named colours of the latest camera frame, found once per frame."""
 
-    def __init__(self, colors: tuple[str, ...], wall_sector_deg: float):
+    def __init__(self, colors: tuple[str, ...]):
         self.colors = tuple(colors)
-        self.wall_sector_deg = wall_sector_deg
-        self._frame_t: float | None = None
-        self._colors: dict[str, ColorBlob] = {}
+        self.reset()
 
     def reset(self) -> None:
-        self._frame_t = None
-        self._colors = {}
+        self._t: float | None = None
+        self._found: dict[str, ColorBlob] = {}
 
-    def colors_of(self, obs: Observation) -> dict[str, ColorBlob]:
-        cam = obs.camera
-        if cam.t != self._frame_t:
-            self._colors = detect_colors(cam.image, self.colors, cam.hfov_deg)
-            self._frame_t = cam.t
-        return self._colors
+    def __call__(self, frame: CameraFrame) -> dict[str, ColorBlob]:
+        if frame.t != self._t:
+            self._found = detect_colors(frame.image, self.colors, frame.hfov_deg)
+            self._t = frame.t
+        return self._found
+
+
+class Perception:
+    """Turns observations into percepts; remembers the last frame's colours and the last
+    scan's wall reflex."""
+
+    def __init__(self, colors: tuple[str, ...], wall_sector_deg: float):
+        self.frame_colors = FrameColors(colors)
+        self.colors = self.frame_colors.colors
+        self.wall_sector_deg = wall_sector_deg
+        self.reset()
+
+    def reset(self) -> None:
+        self.frame_colors.reset()
+        self._scan_t: float | None = None
+        self._wall: tuple[float, float] = (0.0, 0.0)
+
+    def wall_of(self, scan: LidarScan) -> tuple[float, float]:
+        if scan.t != self._scan_t:
+            self._wall = wall_steer(scan.angles, scan.ranges, self.wall_sector_deg)
+            self._scan_t = scan.t
+        return self._wall
 
     def __call__(self, obs: Observation) -> Percept:
-        return Percept(colors=self.colors_of(obs),
-                       wall=wall_steer(obs.lidar.angles, obs.lidar.ranges, self.wall_sector_deg))
+        return Percept(colors=self.frame_colors(obs.camera), wall=self.wall_of(obs.lidar))

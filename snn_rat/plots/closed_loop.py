@@ -12,7 +12,7 @@ from ..analysis.behaviour import onsets
 from ..results.store import Run
 from ..worlds.pybullet.spec import ArenaSpec
 from .common import save_all
-from .world import draw_arena, run_arena, vibration_threshold
+from .world import color_rgb, draw_arena, run_arena, vibration_threshold
 
 CAUSE_STYLE = {"vibration": dict(marker="^", color="darkorange", label="avoidance: vibration"),
                "color": dict(marker="o", color="red", label="avoidance: colour"),
@@ -102,19 +102,13 @@ def plot_raster(run: Run, phase: str | None = None, fig=None, window: tuple[floa
     tk = (d.t >= lo) & (d.t <= hi)
     for b in _color_inputs(run):
         c = b["color"]
-        ac.plot(d.t[tk], d.stream(f"{c}_fraction")[tk], color=_plot_color(c), lw=0.9, label=f"{c} fraction")
-        ac.axhline(b["fraction_min"], color=_plot_color(c), ls="--", lw=0.8, alpha=0.6)
+        ac.plot(d.t[tk], d.stream(f"{c}_fraction")[tk], color=color_rgb(c), lw=0.9, label=f"{c} fraction")
+        ac.axhline(b["fraction_min"], color=color_rgb(c), ls="--", lw=0.8, alpha=0.6)
     ac.set_ylabel("colour\nfraction")
     ac.set_ylim(0, 1)
     ac.set_xlabel("time in phase (s)")
     fig.tight_layout()
     return fig
-
-
-def _plot_color(color: str):
-    from .world import COLORS_RGBA
-
-    return COLORS_RGBA.get(color, (0.4, 0.4, 0.4, 1.0))[:3]
 
 
 def _neuron_color(name: str):

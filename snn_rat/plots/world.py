@@ -35,7 +35,8 @@ def vibration_threshold(run: Run) -> float | None:
     return None
 
 
-def _rgb(name: str):
+def color_rgb(name: str):
+    """RGB of a named arena colour for a figure."""
     r, g, b, _ = COLORS_RGBA[name]
     # white walls would vanish on a white page: draw them dark grey
     return (0.35, 0.35, 0.35) if name == "white" else (r, g, b)
@@ -48,7 +49,7 @@ def draw_arena(ax, arena: ArenaSpec, bumpers: bool = True) -> None:
     for k, color in enumerate(arena.segment_colors()):
         a = np.linspace(k, k + 1, 4) * 2 * math.pi / n
         segs.append(np.c_[arena.radius_m * np.cos(a), arena.radius_m * np.sin(a)])
-        cols.append(_rgb(color))
+        cols.append(color_rgb(color))
     ax.add_collection(LineCollection(segs, colors=cols, linewidths=4, zorder=1))
     if bumpers and arena.bumpers_enabled:
         for i, bf in enumerate(arena.bumpers):

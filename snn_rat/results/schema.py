@@ -60,26 +60,24 @@ OTHER_STREAMS = (
 )
 
 
+def _names(stream: Stream, colors: tuple[str, ...]) -> list[str]:
+    """A stream's recorded names: one per colour for a ``{color}`` stream."""
+    return [stream.name.format(color=c) for c in colors] if "{color}" in stream.name else [stream.name]
+
+
 def tick_fields(colors: tuple[str, ...]) -> tuple[str, ...]:
     """Names of the 1-D tick streams for these colours, in schema order."""
-    out = []
-    for s in TICK_STREAMS:
-        if "{color}" in s.name:
-            out += [s.name.format(color=c) for c in colors]
-        else:
-            out.append(s.name)
-    return tuple(out)
+    return tuple(n for s in TICK_STREAMS for n in _names(s, colors))
 
 
 def streams_for(colors: tuple[str, ...], extra: tuple[Stream, ...] = ()) -> dict[str, dict]:
     """Every stream of a closed-loop phase, name -> {unit, rate, description}."""
     out = {}
     for s in TICK_STREAMS + MATRIX_STREAMS + OTHER_STREAMS + tuple(extra):
-        names = [s.name.format(color=c) for c in colors] if "{color}" in s.name else [s.name]
-        for n in names:
-            d = asdict(s)
-            d.pop("name")
-            out[n] = d
+        d = asdict(s)
+        d.pop("name")
+        for n in _names(s, colors):
+            out[n] = dict(d)
     return out
 
 

@@ -13,11 +13,23 @@ from pathlib import Path
 from typing import Any, Callable
 
 
+def load_world_files(exp, overrides: tuple[str, ...] = ()):
+    """The arena, robot (with its URDF path) and bindings an experiment names, with its own
+    ``set`` and then ``overrides`` applied: ``(arena, robot, urdf, bindings)``."""
+    from ..interface.bindings import load_bindings
+    from ..worlds.pybullet.spec import load_arena, load_robot
+
+    ov = tuple(exp.set) + tuple(overrides)
+    arena = load_arena(exp.arena, ov)
+    robot, urdf = load_robot(exp.robot, ov)
+    return arena, robot, urdf, load_bindings(exp.bindings, ov)
+
+
 def _no_lines(run) -> list[str]:
     return []
 
 
-def _no_aggregate(summaries: dict[int, dict], config: dict | None = None) -> dict:
+def _no_aggregate(summaries: dict[int, dict], config: dict) -> dict:
     return {}
 
 

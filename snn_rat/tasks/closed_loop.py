@@ -27,7 +27,7 @@ from ..core.config import ConfigError, to_dict
 from ..core.timebase import is_multiple
 from ..results import store
 from ..results.schema import Stream, streams_for
-from .base import Task
+from .base import Task, load_world_files
 
 KINDS = ("closed_loop", "associative_learning")
 FILES = ("arena", "robot", "circuit", "bindings")
@@ -110,15 +110,10 @@ class Files:
 def resolve_files(exp: ClosedLoopExperiment, overrides: tuple[str, ...] = ()) -> Files:
     """Load the arena, robot, circuit and bindings the experiment names, with its own
     ``set`` and then the command line's overrides applied; check that they fit together."""
-    from ..interface.bindings import load_bindings
     from ..model.circuit import load_circuit
-    from ..worlds.pybullet.spec import load_arena, load_robot
 
-    ov = tuple(exp.set) + tuple(overrides)
-    arena = load_arena(exp.arena, ov)
-    robot, urdf = load_robot(exp.robot, ov)
-    circuit = load_circuit(exp.circuit, ov)
-    bindings = load_bindings(exp.bindings, ov)
+    arena, robot, urdf, bindings = load_world_files(exp, overrides)
+    circuit = load_circuit(exp.circuit, tuple(exp.set) + tuple(overrides))
     bindings.check_circuit(circuit, f"bindings {exp.bindings!r} with circuit {exp.circuit!r}")
     dt, key = (exp.dt_s, "dt_s") if exp.dt_s is not None else (circuit.dt_s, "circuit.dt_s")
     if not is_multiple(robot.physics.control_period_s, dt):
@@ -283,20 +278,24 @@ def summarize(records: list, arena, exp: ClosedLoopExperiment) -> dict:
         out["phases"][rec.name] = p
     out["real_time_factor"] = robot_s / wall_s if wall_s > 0 else None
     ph = out["phases"]
-    learning = [n for n, spec in exp.phases.items() if spec.plasticity and n in ph]
+    learning, fixed = split_phases(to_dict(exp.phases))
+    learning = [n for n in learning if n in ph]
     if learning:
         out["weight_start"] = ph[learning[0]]["weight_start"]
         out["weight_end"] = ph[learning[0]]["weight_end"]
-    for name, spec in exp.phases.items():
-        if name in ph and not spec.plasticity:
+    for name in fixed:
+        if name in ph:
             out[f"{name}_red_zone_entries"] = ph[name]["red_zone_entries"]
             out[f"{name}_closest_to_red_wall_m"] = ph[name]["closest_to_red_wall_m"]
             out[f"{name}_color_avoidances"] = ph[name]["avoidances"]["color"]
     return out
 
 
-def _learning_phase(config: dict) -> str | None:
-    return next((n for n, p in config.get("phases", {}).items() if p.get("plasticity")), None)
+def split_phases(phases: dict[str, dict]) -> tuple[list[str], list[str]]:
+    """Names of the phases that learn and of those that do not, in order, from the
+    experiment's resolved ``phases`` table."""
+    learning = [n for n, p in phases.items() if p.get("plasticity")]
+    return learning, [n for n in phases if n not in learning]
 
 
 def summary_lines(run) -> list[str]:
@@ -304,7 +303,7 @@ def summary_lines(run) -> list[str]:
     s = run.summary
     out = []
     if s.get("weight_start") is not None:
-        first = _learning_phase(run.config.get("experiment", {}))
+        first = split_phases(run.config.get("experiment", {}).get("phases", {}))[0][0]
         out.append(f"plastic weight {run.config['circuit']['plastic'][0]['pre']} -> "
                    f"{run.config['circuit']['plastic'][0]['post']}: {s['weight_start']:.3f} at the start of "
                    f"{first}, {s['weight_end']:.3f} at its end")
@@ -317,23 +316,22 @@ def summary_lines(run) -> list[str]:
     return out
 
 
-def aggregate(summaries: dict[int, dict], config: dict | None = None) -> dict:
+def aggregate(summaries: dict[int, dict], config: dict) -> dict:
     """Medians over seeds of what the paper's claims rest on: contacts per minute and the
     end weight of the first phase that learned; zone entries and colour avoidances (with
     their minimum) of every phase that did not."""
     rows = [s.get("phases", {}) for s in summaries.values()]
     if not rows:
         return {}
-    phases = (config or {}).get("phases") or {n: {} for n in rows[0]}
-    learn = [n for n, p in phases.items() if p.get("plasticity")] if config else [n for n in rows[0] if n == "training"]
+    learn, fixed = split_phases(config.get("phases", {}))
     out: dict = {"median": {}}
     if learn and all(learn[0] in r for r in rows):
         tr = [r[learn[0]] for r in rows]
         out["median"]["bumper_contacts_per_min_first_third"] = statistics.median(t["bumper_contacts_per_min_first_third"] for t in tr)
         out["median"]["bumper_contacts_per_min_last_third"] = statistics.median(t["bumper_contacts_per_min_last_third"] for t in tr)
         out["median"]["weight_end"] = statistics.median(t["weight_end"] for t in tr)
-    for ph in phases:
-        if ph in learn or not all(ph in r for r in rows):
+    for ph in fixed:
+        if not all(ph in r for r in rows):
             continue
         out["median"][f"{ph}_red_zone_entries"] = statistics.median(r[ph]["red_zone_entries"] for r in rows)
         out["median"][f"{ph}_color_avoidances"] = statistics.median(r[ph]["avoidances"]["color"] for r in rows)

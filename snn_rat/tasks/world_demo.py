@@ -22,7 +22,7 @@ import numpy as np
 
 from ..core.config import to_dict
 from ..worlds.observation import Observation, StepInfo, wrap_angle
-from .base import Task
+from .base import Task, load_world_files
 
 KIND = "world_demo"
 
@@ -118,7 +118,8 @@ def run_world_demo(world, seed: int = 0, script: DemoScript = DemoScript(),
                    snapshot_every_s: float = 1.0, colors: tuple[str, ...] = ("red",)) -> dict[str, np.ndarray]:
     """Drive the scripted path and record every sensor, with ``colors`` found in each
     camera frame (OpenCV); returns arrays by name."""
-    from ..perception.color import color_mask, detect_colors
+    from ..perception.color import color_mask
+    from ..perception.percept import FrameColors
 
     obs, info = world.reset(seed)
     ticks, imu_t, imu_acc, imu_gyro, imu_vib = [], [], [], [], []
@@ -126,14 +127,12 @@ def run_world_demo(world, seed: int = 0, script: DemoScript = DemoScript(),
     phases: list[str] = []
     phase_names = ["start", "approach", "turn", "follow", "return"]
 
-    found: dict[float, dict] = {}
+    frame_colors = FrameColors(colors)
 
     def record(step: tuple[Observation, StepInfo], phase: str):
         o, i = step
         p, q = i.true_pose, o.odom_pose
-        if o.camera.t not in found:
-            found[o.camera.t] = detect_colors(o.camera.image, colors, o.camera.hfov_deg)
-        blobs = found[o.camera.t]
+        blobs = frame_colors(o.camera)
         ticks.append([o.t, p.x, p.y, p.yaw, q.x, q.y, q.yaw, i.wall_contact, i.bumper_contact,
                       o.imu.peak, *(blobs[c].fraction for c in colors),
                       *o.wheel_speeds, i.tilt_rad])
@@ -234,23 +233,12 @@ def vibration_threshold(bindings) -> float:
     return bindings.inputs[names[0]].threshold_m_s2
 
 
-def resolve_files(exp: WorldDemoExperiment, overrides: tuple[str, ...] = ()):
-    from ..interface.bindings import load_bindings
-    from ..worlds.pybullet.spec import load_arena, load_robot
-
-    ov = tuple(exp.set) + tuple(overrides)
-    arena = load_arena(exp.arena, ov)
-    robot, urdf = load_robot(exp.robot, ov)
-    bindings = load_bindings(exp.bindings, ov)
-    return arena, robot, urdf, bindings
-
-
 def run(exp: WorldDemoExperiment, seed: int, run_dir, progress=None, overrides: tuple[str, ...] = ()) -> None:
     """Drive the script and save ``world.npz``, ``summary.json`` and the resolved files."""
     from ..results import store
     from ..worlds.pybullet.world import World
 
-    arena, robot, urdf, bindings = resolve_files(exp, overrides)
+    arena, robot, urdf, bindings = load_world_files(exp, overrides)
     cfg = store.read_json(run_dir / "config.json")
     cfg.update(arena=to_dict(arena), robot=to_dict(robot), urdf=str(urdf), bindings=to_dict(bindings))
     store.write_json(run_dir / "config.json", cfg)
@@ -283,4 +271,4 @@ def figures(run):
 
 
 TASK = Task(kind=KIND, config=WorldDemoExperiment, run=run, figures=figures,
-            files=("arena", "robot", "bindings"), check=resolve_files, summary_lines=summary_lines)
+            files=("arena", "robot", "bindings"), check=load_world_files, summary_lines=summary_lines)
