@@ -67,12 +67,8 @@ def cmd_seeds(args) -> int:
     overrides = tuple(args.set or ())
     load_experiment(args.experiment, overrides)  # fail before creating a folder
     seeds = _parse_seeds(args.seeds)
-    try:
-        res = run_seeds(args.experiment, seeds, args.out, overrides,
-                        progress=None if args.quiet else ProgressBar())
-    except KeyboardInterrupt:
-        print("\ninterrupted", file=sys.stderr)
-        return 130
+    res = run_seeds(args.experiment, seeds, args.out, overrides,
+                    progress=None if args.quiet else ProgressBar())
     from .experiment import summary_lines
     from .results.store import load_run
 
@@ -127,12 +123,8 @@ def cmd_run(args) -> int:
     overrides = tuple(args.set or ())
     cfg, path, _ = load_experiment(args.experiment, overrides)  # fail before creating a folder
     print(f"snn-rat run: {path} (seed {cfg.seed if args.seed is None else args.seed})")
-    try:
-        run = run_experiment(args.experiment, out=args.out, seed=args.seed, overrides=overrides,
-                             progress=None if args.quiet else ProgressBar())
-    except KeyboardInterrupt:
-        print("\ninterrupted: the run folder is kept, marked incomplete", file=sys.stderr)
-        return 130
+    run = run_experiment(args.experiment, out=args.out, seed=args.seed, overrides=overrides,
+                         progress=None if args.quiet else ProgressBar())
     print(f"  run folder {run.path}")
     for line in summary_lines(run):
         print(f"  {line}")
@@ -197,15 +189,27 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Exit codes: 0 done; 1 a run failed (its folder says why); 2 bad input (nothing
+    written); 130 / 143 a run stopped by SIGINT / SIGTERM (its folder holds the data)."""
     from .core.config import ConfigError
+    from .experiment import RunFailed, RunInterrupted
     from .results.store import RunError
 
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
+    except RunInterrupted as stop:
+        print(f"\nsnn-rat: {stop.message}", file=sys.stderr)
+        return stop.exit_code
+    except RunFailed as exc:
+        print(f"\nsnn-rat: run failed: {exc}", file=sys.stderr)
+        return 1
     except (ConfigError, RunError, ValueError) as exc:
         print(f"snn-rat: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:  # a second Ctrl-C outside a run
+        print("\nsnn-rat: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

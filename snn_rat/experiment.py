@@ -10,11 +10,12 @@ is an error rather than silently ignored.
 
 from __future__ import annotations
 
-import sys
+import traceback
 from pathlib import Path
 
 from .core.config import ConfigError, apply_overrides, build, load_toml, to_dict
 from .core.resources import resolve
+from .core.signals import StopRequest, exit_code, signal_name
 from .results import store
 from .tasks import get_task, kinds
 
@@ -55,6 +56,46 @@ def load_experiment(name: str | Path, overrides: tuple[str, ...] = ()):
     return cfg, path, task
 
 
+class RunInterrupted(KeyboardInterrupt):
+    """A run stopped by SIGINT or SIGTERM (or a second Ctrl-C).  Its folder holds every
+    phase finished before, the phase under way as far as it ran (marked incomplete), and
+    ``run.json`` says ``interrupted`` and where.  ``exit_code`` is 130 or 143."""
+
+    def __init__(self, run_dir: Path, signum: int, where: dict, status: str = "interrupted"):
+        self.run_dir, self.signum, self.where, self.status = Path(run_dir), signum, where, status
+        self.exit_code = exit_code(signum)
+        super().__init__(self.message)
+
+    @property
+    def message(self) -> str:
+        at = ""
+        if self.where.get("phase"):
+            at = f" in {self.where['phase']} at t = {self.where['t_s']:g} s (tick {self.where['tick']})"
+        elif self.where.get("before"):
+            at = f" before {self.where['before']}"
+        kept = ("the run had finished; nothing is lost" if self.status == "complete"
+                else "the data so far is saved, marked interrupted")
+        return f"stopped by {signal_name(self.signum)}{at}; {kept}: {self.run_dir}"
+
+
+class RunFailed(RuntimeError):
+    """A run ended by an exception (a dead world process, a failed write, a bug); its
+    folder holds the phases finished before, the partial phase where the disk allowed,
+    and ``run.json`` says ``failed`` with the error and its traceback."""
+
+    def __init__(self, run_dir: Path, error: str):
+        self.run_dir, self.error = Path(run_dir), error
+        super().__init__(f"{error}; the run folder {self.run_dir} is marked failed")
+
+
+def _where(cut) -> dict:
+    rec = cut.record
+    if rec is None:
+        return {"before": cut.before} if cut.before else {}
+    tick = len(rec.ticks["t"])
+    return {"phase": rec.name, "tick": tick, "t_s": round(tick * rec.period_s, 9), "saved": not cut.hard}
+
+
 def run_experiment(name: str | Path = DEFAULT_EXPERIMENT, out: str | Path | None = None,
                    seed: int | None = None, overrides: tuple[str, ...] = (),
                    figures: bool = True, progress=None) -> store.Run:
@@ -63,7 +104,13 @@ def run_experiment(name: str | Path = DEFAULT_EXPERIMENT, out: str | Path | None
     ``seed`` replaces the file's seed; ``out`` defaults to a new
     ``runs/<name>-DATE-TIME-XXXXXX``.  The folder must not exist or be empty (nothing
     saved is ever overwritten).
+
+    Signals follow :mod:`snn_rat.core.signals`: the first SIGINT or SIGTERM ends the phase
+    at the end of its tick and raises :class:`RunInterrupted`; an exception during the run
+    marks the folder ``failed`` and raises :class:`RunFailed` (its cause chained).
     """
+    from .loop import Interrupted, describe  # the loop pulls in OpenCV: not at import
+
     cfg, path, task = load_experiment(name, tuple(overrides))
     others = tuple(o for o in overrides if _addresses_file(o))
     seed = cfg.seed if seed is None else seed
@@ -71,17 +118,39 @@ def run_experiment(name: str | Path = DEFAULT_EXPERIMENT, out: str | Path | None
     config = {"experiment": to_dict(cfg), "source": str(path), "seed": seed,
               "overrides": list(overrides)}
     run_dir = store.create_run_dir(out, task.kind, seed, config)
-    try:
-        task.run(cfg, seed, run_dir, progress=progress, overrides=others)
-    except KeyboardInterrupt:
-        store.mark(run_dir, "interrupted")
-        print(f"interrupted; {run_dir} is marked incomplete", file=sys.stderr)
-        raise
-    store.mark(run_dir, "complete")
+    with StopRequest() as stop:
+        try:
+            task.run(cfg, seed, run_dir, progress=progress, overrides=others, stop=stop)
+        except Interrupted as cut:
+            signum = cut.signum or stop.signum or 2
+            where = _where(cut)
+            _mark(run_dir, "interrupted", signal=signal_name(signum), stopped=where)
+            raise RunInterrupted(run_dir, signum, where) from None
+        except KeyboardInterrupt:
+            _mark(run_dir, "interrupted", signal="SIGINT", stopped={"saved": False})
+            raise RunInterrupted(run_dir, 2, {}) from None
+        except Exception as exc:  # noqa: BLE001 - every failure leaves the folder marked
+            error = describe(exc)
+            for note in getattr(exc, "__notes__", ()):
+                error += f" ({note})"
+            _mark(run_dir, "failed", error=error, traceback=traceback.format_exc())
+            raise RunFailed(run_dir, error) from exc
+    _mark(run_dir, "complete")
+    if stop.signum is not None:
+        raise RunInterrupted(run_dir, stop.signum, {}, status="complete")
     run = store.load_run(run_dir)
     if figures:
         save_figures(run)
     return run
+
+
+def _mark(run_dir: Path, status: str, **extra) -> None:
+    """Record the run's status; if even that fails, the folder says ``running`` and the
+    caller's exception still names the cause."""
+    try:
+        store.mark(run_dir, status, **extra)
+    except OSError:
+        pass
 
 
 def save_figures(run: store.Run) -> list[Path]:

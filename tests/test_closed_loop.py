@@ -107,19 +107,29 @@ def test_halving_the_neural_dt_barely_changes_the_outcome(exp):
     assert nb == pytest.approx(na, rel=0.1)
 
 
-def test_interrupted_run_leaves_a_loadable_folder_marked_incomplete(tmp_path):
-    def stop(phase, t, duration, wall):
+def test_a_real_sigint_ends_the_phase_at_the_end_of_its_tick(tmp_path):
+    """The progress callback runs inside tick 59 (t = 3 s); a real SIGINT sent there stops
+    training at tick 60: 60 ticks saved, marked incomplete, no later phase."""
+    import os
+    import signal
+
+    from snn_rat.experiment import RunInterrupted
+
+    def interrupt(phase, t, duration, wall):
         if t >= 3.0:
-            raise KeyboardInterrupt
+            os.kill(os.getpid(), signal.SIGINT)
 
     out = tmp_path / "cut"
-    with pytest.raises(KeyboardInterrupt):
-        run_experiment("associative_learning", out=out, figures=False, progress=stop)
+    with pytest.raises(RunInterrupted) as stop:
+        run_experiment("associative_learning", out=out, figures=False, progress=interrupt)
+    assert stop.value.exit_code == 130 and stop.value.where == {"phase": "training", "tick": 60, "t_s": 3.0,
+                                                                 "saved": True}
     run = record.load_run(out)
-    assert run.info["status"] == "interrupted"
-    d = run.phase("training")
-    assert 40 <= len(d["tick_t"]) <= 80 and not bool(d["complete"])
+    assert run.status == "interrupted" and run.info["stopped"]["tick"] == 60
+    assert run.phase_status() == {"training": False}
+    assert len(run.phase("training").t) == 60
     assert run.summary["phases"]["training"]["complete"] is False
+    assert signal.getsignal(signal.SIGINT) is not None and signal.getsignal(signal.SIGTERM) == signal.SIG_DFL
 
 
 @pytest.mark.parametrize("override,key", [

@@ -5,6 +5,10 @@ Deliberate changes, each checked here rather than skipped:
 
 - the plastic weight trace ``tick_weight`` is now ``tick_plastic_weights``, one column per
   plastic synapse; its one column must equal the old trace bit for bit;
+- the last row of ``tick_counts`` (the spikes of the last control period) was never
+  filled and stayed zero; it now holds those spikes.  With it zeroed the array must equal
+  the old one bit for bit, and the row must equal the spikes of that period;
+- the wall-clock arrays (``wall_s``, ``timing_*``) moved to ``timing.json``;
 - new arrays (``plastic_labels``, ``colors``, ``tick_plastic_weights``) and new summary
   keys (``plastic_weights_end`` per phase, and the zone / colour highlights of every
   phase without plasticity, not only of ``test`` and ``control``) are listed in ADDED;
@@ -66,6 +70,15 @@ def test_redesign_reproduces_the_recorded_run_bit_for_bit(tmp_path, name, seed):
             new, col = RENAMED[array]
             with np.load(out / f"{stem}.npz") as data:
                 assert array_digest(data[new][:, col]) == want, key
+        elif array == "tick_counts":
+            with np.load(out / f"{stem}.npz") as data:
+                counts, t, i, t_s = data["tick_counts"], data["tick_t"], data["spike_i"], data["spike_t"]
+            old = counts.copy()
+            old[-1] = 0
+            assert array_digest(old) == want, key
+            period = t[1] - t[0]
+            last = np.bincount(i[t_s >= t[-1] - 1e-9], minlength=counts.shape[1])
+            assert np.array_equal(counts[-1], last) and t_s.max() < t[-1] + period, key
         else:
             assert got["arrays"].get(key) == want, key
     extra = set(got["arrays"]) - set(ref["arrays"])

@@ -7,6 +7,9 @@ which the loop reads ``take_spike_counts()`` (spikes of each neuron since the la
 and writes ``set_drives(values)``.  ``weights()`` gives every synapse's weight in spec
 order, ``plastic_weights()`` those of the ``[[plastic]]`` synapses, ``snapshot()`` the
 full state (membranes, traces, weights) as arrays.  ``run`` returns the phase's spikes.
+``stop()``, called from the tick, ends the current ``run`` after the time step under way
+(the loop's stop at the end of a tick); a ``run`` that ends early for any other reason
+raises :class:`KeyboardInterrupt`, so a cut phase is never taken for a whole one.
 
 Backends: ``brian2`` (:mod:`snn_rat.backends.brian2`, the only module importing brian2).
 """
@@ -49,6 +52,8 @@ class Backend(Protocol):
     def plastic_weights(self) -> np.ndarray: ...
 
     def snapshot(self) -> dict[str, np.ndarray]: ...
+
+    def stop(self) -> None: ...
 
 
 def make_backend(name: str, spec, *, dt_s: float | None = None, **options) -> Backend:

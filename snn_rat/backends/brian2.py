@@ -65,14 +65,20 @@ ON_PRE_TRACE = "x += 1"
 
 
 @contextmanager
-def _codegen(target: str):
-    """Brian2's code-generation target for the duration of the block, then the old one."""
-    old = b2.prefs.codegen.target
+def _codegen(target: str, own_interrupts: bool = False):
+    """Brian2's code-generation target for the duration of the block, then the old one.
+
+    ``own_interrupts``: Brian2's SIGINT handler passes Ctrl-C on to the handler installed
+    before it instead of quietly ending ``Network.run`` early (the run's signal policy,
+    :mod:`snn_rat.core.signals`, decides)."""
+    old = b2.prefs.codegen.target, b2.prefs.core.stop_on_keyboard_interrupt
     b2.prefs.codegen.target = target
+    if own_interrupts:
+        b2.prefs.core.stop_on_keyboard_interrupt = False
     try:
         yield
     finally:
-        b2.prefs.codegen.target = old
+        b2.prefs.codegen.target, b2.prefs.core.stop_on_keyboard_interrupt = old
 
 
 class Brian2Backend:
@@ -189,6 +195,11 @@ class Brian2Backend:
                 "I": self._I.copy(), "weights": self.weights(),
                 "pre_trace": x[self.syn_index].copy(), "post_trace": y[self.syn_index].copy()}
 
+    def stop(self) -> None:
+        """End the current :meth:`run` after the time step under way (call from the tick)."""
+        self._stop_requested = True
+        self.net.stop()
+
     @property
     def t(self) -> float:
         return float(self.net.t / b2.second)
@@ -197,15 +208,23 @@ class Brian2Backend:
             tick_period_s: float | None = None) -> SpikeTrains:
         """One ``Network.run`` of ``duration_s``, calling ``tick(t_s)`` at the start of
         every control period; returns the spikes it produced (also kept in
-        :attr:`last_spikes`, which holds the spikes so far if the run is interrupted)."""
+        :attr:`last_spikes`, which holds the spikes so far if the run is interrupted).
+
+        :meth:`stop` (called from the tick) ends the run after the current time step; a
+        run that ends early for any other reason raises :class:`KeyboardInterrupt`."""
         if tick_period_s is not None and abs(tick_period_s - self.tick_period_s) > 1e-12:
             raise ValueError(f"this backend ticks every {self.tick_period_s} s (got {tick_period_s})")
         n0 = self.spikes.num_spikes
         t0 = self.t
         self._tick = tick
+        self._stop_requested = False
         try:
-            with _codegen(self.codegen):
+            with _codegen(self.codegen, own_interrupts=True):
                 self.net.run(duration_s * b2.second)
+            short = self.t < t0 + duration_s - 0.5 * self.dt_s
+            if short and not self._stop_requested:
+                b2.Network._globally_stopped = False
+                raise KeyboardInterrupt("brian2 ended the run early")
         finally:
             self._tick = None
             i = np.asarray(self.spikes.i[n0:], dtype=int)

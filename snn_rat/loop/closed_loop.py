@@ -37,11 +37,33 @@ from ..results.schema import PhaseData, tick_fields
 
 
 class Interrupted(KeyboardInterrupt):
-    """Ctrl-C during a phase, carrying what the phase recorded up to then."""
+    """A phase stopped before its end by a stop request (the run's signal policy,
+    :mod:`snn_rat.core.signals`) or a second Ctrl-C (``hard``), carrying what it recorded:
+    ``record.ticks`` holds exactly the ticks that ran."""
 
-    def __init__(self, record: PhaseData):
+    def __init__(self, record: PhaseData | None, signum: int | None = None, hard: bool = False,
+                 before: str | None = None):
         super().__init__("interrupted")
+        self.record = record    # None: stopped between phases, ``before`` the named one
+        self.signum = signum
+        self.hard = hard
+        self.before = before
+
+
+class PhaseFailed(RuntimeError):
+    """An exception inside a phase (a dead world process, a failed sensor, a bug), with
+    what the phase recorded up to the tick that failed; the cause is ``__cause__``."""
+
+    def __init__(self, record: PhaseData, cause: BaseException):
+        super().__init__(describe(cause))
         self.record = record
+        self.cause = cause
+
+
+def describe(exc: BaseException) -> str:
+    """One line naming an exception: its message, or its type when it has none."""
+    text = str(exc).strip().splitlines()
+    return text[0] if text and text[0] else type(exc).__name__
 
 
 class ClosedLoop:
@@ -66,12 +88,19 @@ class ClosedLoop:
 
     def run_phase(self, name: str, duration_s: float, *, world_seed: int, rng: np.random.Generator,
                   world_options: dict | None = None, weights: np.ndarray | None = None,
-                  learning: bool = False, vibration_on: bool = True, progress=None) -> PhaseData:
+                  learning: bool = False, vibration_on: bool = True, progress=None,
+                  stop=None) -> PhaseData:
         """Reset the world and the backend, then run ``duration_s`` of closed loop.
 
         ``weights`` (spec order) start the phase, the circuit file's by default;
         ``learning`` switches plasticity on; ``vibration_on = False`` silences the
         vibration inputs; ``rng`` draws the behaviour's randomness.
+
+        ``stop`` (a callable, e.g. :class:`~snn_rat.core.signals.StopRequest`) is polled at
+        every tick: when it returns true at tick ``k`` the phase ends there, holding ticks
+        ``0 .. k-1`` (the same as the first ``k`` ticks of the uninterrupted phase), and
+        :class:`Interrupted` is raised with the record.  An exception inside the phase
+        raises :class:`PhaseFailed` with the ticks recorded before it.
         """
         n = int(round(duration_s / self.T))
         self.backend.reset(weights=weights, learning=learning)
@@ -86,21 +115,45 @@ class ClosedLoop:
             rates=np.zeros((n, len(self.names)), dtype=np.float32),
             imu_t=np.zeros(n_imu), imu_v=np.zeros(n_imu),
             progress=progress, wall0=time.perf_counter())
-        complete = True
+        self._phase.stop = stop
+        failure: BaseException | None = None
+        hard = False
         try:
             self.backend.run(n * self.T, self._tick, self.T)
         except KeyboardInterrupt:
-            complete = False
-        spikes = self.backend.last_spikes
+            hard = True
+        except Exception as exc:  # noqa: BLE001 - every failure ends the phase the same way
+            failure = exc
         ps = self._phase
+        self._phase = None
         if ps.pending:
             try:
                 self.world.result()  # keep the world's pipe in step
-            except Exception:
-                if complete:
-                    raise
+            except Exception as exc:  # noqa: BLE001
+                failure = failure or exc
             ps.pending = False
         k = ps.k
+        if not hard and ps.n_counted < k:
+            ps.counts[k - 1] = self.backend.take_spike_counts()  # the spikes of the last tick
+        complete = k == n and not (ps.stopped or hard or failure)
+        rec = self._record(ps, complete)
+        if failure is not None:
+            raise PhaseFailed(rec, failure) from failure
+        if not complete:
+            raise Interrupted(rec, signum=getattr(stop, "signum", None), hard=hard)
+        return rec
+
+    def _record(self, ps: "_PhaseState", complete: bool) -> PhaseData:
+        """The phase's record: ticks ``0 .. k-1`` and the spikes before ``t_k``."""
+        k = ps.k
+        spikes = self.backend.last_spikes
+        imu_t, imu_v, events = ps.imu_t[:ps.n_imu], ps.imu_v[:ps.n_imu], ps.events
+        keep = slice(None)
+        if not complete:  # a tick that failed half way leaves nothing behind
+            keep = spikes.t < k * self.T - 0.5 * self.backend.dt_s
+            imu_keep = imu_t < (k - 1) * self.T + 0.5 * self.world.sensor_periods["imu"]  # obs_0 .. obs_{k-1}
+            imu_t, imu_v = imu_t[imu_keep], imu_v[imu_keep]
+            events = [ev for ev in events if ev["t"] < (k - 0.5) * self.T]
         wall = time.perf_counter() - ps.wall0
         ticks = {f: v[:k] for f, v in ps.ticks.items()}
         ticks["plastic_weights"] = ps.weights[:k]
@@ -108,21 +161,24 @@ class ClosedLoop:
         ticks["rates"] = ps.rates[:k]
         timing = dict(ps.timing)
         timing["total"] = wall
-        rec = PhaseData(name=name, ticks=ticks, imu_t=ps.imu_t[:ps.n_imu], imu_vibration=ps.imu_v[:ps.n_imu],
-                        spike_i=spikes.i, spike_t=spikes.t, events=ps.events, wall_s=wall,
-                        timing=timing, complete=complete, names=self.names,
-                        plastic_labels=tuple(self.plastic_labels), colors=self.colors)
-        self._phase = None
-        if not complete:
-            raise Interrupted(rec)
-        return rec
+        return PhaseData(name=ps.name, ticks=ticks, imu_t=imu_t, imu_vibration=imu_v,
+                         spike_i=spikes.i[keep], spike_t=spikes.t[keep], events=events, wall_s=wall,
+                         timing=timing, complete=complete, names=self.names,
+                         plastic_labels=tuple(self.plastic_labels), colors=self.colors, period_s=self.T)
 
     # ------------------------------------------------------------------ the tick
 
     def _tick(self, t_s: float) -> None:
         ps = self._phase
         k = ps.k
-        if k >= ps.n:
+        if k >= ps.n or ps.stopped:
+            return
+        if ps.stop is not None and ps.stop():
+            if k > 0:  # before the step that still runs after stop()
+                ps.counts[k - 1] = self.backend.take_spike_counts()
+                ps.n_counted = k
+            ps.stopped = True
+            self.backend.stop()
             return
         clock = time.perf_counter
         c0 = clock()
@@ -132,6 +188,9 @@ class ClosedLoop:
         obs, info = ps.obs
         c1 = clock()
         counts = self.backend.take_spike_counts()
+        if k > 0:
+            ps.counts[k - 1] = counts  # spikes of [t_{k-1}, t_k), produced by tick k-1's drives
+            ps.n_counted = k
         percept = self.perception(obs)
         state, left, right, event = self.controller.step(ps.state, counts, percept.colors, percept.wall,
                                                          self.T, ps.rng)
@@ -158,8 +217,6 @@ class ClosedLoop:
         rec["mode"][k] = MODE_CODE[state.mode]
         rec["front_range"][k] = percept.wall[0]
         rec["tilt"][k] = info.tilt_rad
-        if k > 0:
-            ps.counts[k - 1] = counts  # spikes of [t_{k-1}, t_k), produced by tick k-1's drives
         ps.rates[k] = rates
         m = len(obs.imu.t)
         ps.imu_t[ps.n_imu:ps.n_imu + m] = obs.imu.t
@@ -206,6 +263,9 @@ class _PhaseState:
     k: int = 0
     n_imu: int = 0
     pending: bool = False
+    stop: object = None
+    stopped: bool = False
+    n_counted: int = 0   # rows of ``counts`` filled
     state: bh.BehaviourState = field(default_factory=bh.BehaviourState)
     events: list = field(default_factory=list)
     timing: dict = field(default_factory=dict)

@@ -141,8 +141,8 @@ def plot_weight(run: Run, ax=None):
             if e["phase"] == ph and e["cause"] == "color" and w.shape[1]:
                 ax.plot(e["t"] + offset, np.interp(e["t"], d.t, w[:, 0]), "o", color="red", ms=3)
         ax.axvline(offset, color="0.6", lw=0.8)
-        ax.text(offset + 3, 0.97, ph, fontsize=8, va="top", color="0.3",
-                transform=ax.get_xaxis_transform())
+        ax.annotate(ph if d.complete else f"{ph} (cut short)", (offset, 0.97), xycoords=ax.get_xaxis_transform(),
+                    xytext=(3, 0), textcoords="offset points", fontsize=8, va="top", color="0.3")
     ax.set_xlabel("time (s), phases one after another")
     ax.set_ylabel("plastic weight (jump of v)")
     ax.set_title("Plastic synaptic weights (Oja's rule): one step per exposure", fontsize=9)
@@ -165,13 +165,17 @@ def plot_spatial_firing(run: Run, fig=None, neurons=("grid_0", "grid_3", "place_
         ys.append(d.stream("odom_y"))
         for n in neurons:
             counts[n].append(d.column("counts", n) if n in d.names else np.zeros(len(d.t)))
+    if not xs:  # nothing recorded yet (a run stopped in its first tick)
+        xs, ys = [np.zeros(0)], [np.zeros(0)]
+        counts = {n: [np.zeros(0)] for n in neurons}
     x, y = np.concatenate(xs), np.concatenate(ys)
     arena = run_arena(run)
     fig = fig or plt.figure(figsize=(3.8 * len(fractions), 3.7 * len(neurons)))
     axs = np.atleast_2d(fig.subplots(len(neurons), len(fractions)))
     box = np.ones(5) / 5  # 250 ms window: a 40 Hz cell fires only 2 spikes in one tick
     for i, n in enumerate(neurons):
-        rate = np.convolve(np.concatenate(counts[n]), box, mode="same") / dt
+        c = np.concatenate(counts[n])
+        rate = np.convolve(c, box, mode="same")[:len(c)] / dt if len(c) else c
         vmax = max(1.0, float(np.percentile(rate[rate > 0], 95)) if np.any(rate > 0) else 1.0)
         for j, f in enumerate(fractions):
             ax = axs[i, j]

@@ -98,6 +98,7 @@ class PhaseData:
     names: tuple[str, ...] = ()
     plastic_labels: tuple[str, ...] = ()
     colors: tuple[str, ...] = ()
+    period_s: float = 0.0  # the control period: tick k is at k * period_s
 
     @property
     def duration_s(self) -> float:
@@ -105,13 +106,12 @@ class PhaseData:
         return float(t[-1] + (t[1] - t[0])) if len(t) > 1 else 0.0
 
     def arrays(self) -> dict[str, np.ndarray]:
-        """The phase as the run folder stores it (``phase_<name>.npz``)."""
+        """The phase as the run folder stores it (``phase_<name>.npz``): nothing measured on
+        the wall clock (that goes to ``timing.json``), so the same seed gives the same file."""
         out = {f"tick_{k}": v for k, v in self.ticks.items()}
         out.update(imu_t=self.imu_t, imu_vibration=self.imu_vibration, spike_i=self.spike_i,
                    spike_t=self.spike_t, neuron_names=np.array(self.names),
                    plastic_labels=np.array(self.plastic_labels, dtype=str),
                    colors=np.array(self.colors, dtype=str),
-                   complete=np.array(self.complete), wall_s=np.array(self.wall_s))
-        for k, v in self.timing.items():
-            out[f"timing_{k}"] = np.array(v)
+                   complete=np.array(self.complete))
         return out

@@ -2,7 +2,9 @@
 
 A run is a folder::
 
-    run.json        kind, status (running | complete | interrupted), seed, package version
+    run.json        kind, status (running | complete | interrupted | failed), seed, package
+                    version; for a run cut short, where it stopped and why
+    timing.json     wall-clock time of each phase and of the parts of its tick
     config.json     the resolved configuration (every key, after overrides)
     schema.json     every recorded stream with its unit and rate (closed-loop runs)
     <name>.npz      arrays, by name (a closed-loop phase: phase_<name>.npz)
@@ -11,17 +13,24 @@ A run is a folder::
     figures/        PNG figures drawn from the saved data
 
 Every file is written atomically (a temporary file in the same folder, then
-``os.replace``), so a crash never leaves half a file.  A folder that already holds files
-is never written into: :func:`create_run_dir` refuses it, so nothing saved is lost.
+``os.replace``), so a crash never leaves half a file, and with the permissions the
+process's umask gives (0644 under umask 022).  Array files are zip archives written with
+fixed entry dates, so the same data gives the same bytes.  A folder that already holds
+files is never written into: :func:`create_run_dir` refuses it, so nothing saved is lost.
+
+``run.json`` is written with room to spare (padded to :data:`RUN_FILE_RESERVE` bytes), so
+that :func:`mark` can still record ``failed`` in place when the disk is full.
 """
 
 from __future__ import annotations
 
+import errno
 import json
 import os
 import secrets
 import tempfile
 import time
+import zipfile
 from pathlib import Path
 from typing import Any
 
@@ -30,25 +39,50 @@ import numpy as np
 from .. import __version__
 
 RUN_FILE = "run.json"
-STATUSES = ("running", "complete", "interrupted")
+STATUSES = ("running", "complete", "interrupted", "failed")
+RUN_FILE_RESERVE = 8192
+_ZIP_DATE = (1980, 1, 1, 0, 0, 0)
 
 
 class RunError(ValueError):
     """A run folder is missing, incomplete in a way that cannot be read, or corrupt."""
 
 
-def _atomic_write(path: Path, write) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+def _umask() -> int:
+    """The process's umask, read without changing it where the system allows."""
     try:
+        with open("/proc/self/status", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except OSError:
+        pass
+    old = os.umask(0o022)
+    os.umask(old)
+    return old
+
+
+def _atomic_write(path: Path, write) -> None:
+    """Write ``path`` through a temporary file; an ``OSError`` (no space, no permission,
+    a file-size limit) names ``path`` and leaves the old file, if any, as it was."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    except OSError as exc:
+        exc.filename = str(path)
+        raise
+    try:
+        os.fchmod(fd, 0o666 & ~_umask())  # mkstemp makes 0600; a run is shared as any file
         with os.fdopen(fd, "wb") as fh:
             write(fh)
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as exc:
         if os.path.exists(tmp):
             os.unlink(tmp)
+        if isinstance(exc, OSError) and exc.filename in (None, tmp):
+            exc.filename = str(path)
         raise
 
 
@@ -67,8 +101,46 @@ def write_json(path: Path, data: Any) -> None:
     _atomic_write(Path(path), lambda fh: fh.write(text.encode("utf-8")))
 
 
+def _savez(fh, arrays: dict[str, np.ndarray]) -> None:
+    """``numpy.savez_compressed``, with a fixed date on every entry (numpy stamps the
+    wall clock), so the same arrays make the same file; ``numpy.load`` reads it."""
+    with zipfile.ZipFile(fh, mode="w", compression=zipfile.ZIP_DEFLATED, allowZip64=True) as zf:
+        for key, value in arrays.items():
+            info = zipfile.ZipInfo(f"{key}.npy", date_time=_ZIP_DATE)
+            info.compress_type = zipfile.ZIP_DEFLATED
+            info.external_attr = 0o644 << 16
+            with zf.open(info, "w", force_zip64=True) as out:
+                np.lib.format.write_array(out, np.asanyarray(value), allow_pickle=False)
+
+
 def write_arrays(path: Path, arrays: dict[str, np.ndarray]) -> None:
-    _atomic_write(Path(path), lambda fh: np.savez_compressed(fh, **arrays))
+    _atomic_write(Path(path), lambda fh: _savez(fh, arrays))
+
+
+def _run_file_text(info: dict) -> bytes:
+    data = json.dumps(info, indent=2, default=_json_default, allow_nan=True).encode("utf-8")
+    return data.ljust(RUN_FILE_RESERVE - 1) + b"\n"
+
+
+def _write_run_file(run_dir: Path, info: dict) -> None:
+    """``run.json``, atomically; when the disk refuses a new file, in place within the
+    room reserved at creation (the status of a run must survive a full disk)."""
+    path = Path(run_dir) / RUN_FILE
+    data = _run_file_text(info)
+    try:
+        _atomic_write(path, lambda fh: fh.write(data))
+    except OSError as exc:
+        if exc.errno not in (errno.ENOSPC, errno.EDQUOT, errno.EFBIG) or not path.exists():
+            raise
+        if len(data) > max(path.stat().st_size, RUN_FILE_RESERVE):
+            info = {**info, "error": str(info.get("error", ""))[:1000]}
+            info.pop("traceback", None)
+            data = _run_file_text(info)
+        size = path.stat().st_size
+        with open(path, "r+b") as fh:
+            fh.write(data + b" " * max(0, size - len(data)))
+            fh.flush()
+            os.fsync(fh.fileno())
 
 
 def unique_run_dir(name: str, root: str | Path = "runs") -> Path:
@@ -99,18 +171,18 @@ def create_run_dir(out: str | Path, kind: str, seed: int, config: dict) -> Path:
             raise RunError(f"{out}: folder is not empty; refusing to overwrite it (choose another --out)")
     out.mkdir(parents=True, exist_ok=True)
     write_json(out / "config.json", config)
-    write_json(out / RUN_FILE, {"kind": kind, "status": "running", "seed": seed,
-                                "version": __version__})
+    _write_run_file(out, {"kind": kind, "status": "running", "seed": seed, "version": __version__})
     return out
 
 
 def mark(run_dir: Path, status: str, **extra) -> None:
-    """Set the run's status (``complete`` or ``interrupted``)."""
+    """Set the run's status (``complete``, ``interrupted`` or ``failed``) and add ``extra``
+    (where it stopped, the error); works on a full disk (see :data:`RUN_FILE_RESERVE`)."""
     if status not in STATUSES:
         raise ValueError(f"status must be one of {STATUSES}")
     info = _read_json(Path(run_dir) / RUN_FILE)
     info.update(status=status, **extra)
-    write_json(Path(run_dir) / RUN_FILE, info)
+    _write_run_file(Path(run_dir), info)
 
 
 def _read_json(path: Path) -> Any:
@@ -172,6 +244,11 @@ class PhaseView:
         return self["tick_t"]
 
     @property
+    def complete(self) -> bool:
+        """Whether the phase ran to its end (``False``: cut by a stop or a failure)."""
+        return bool(self["complete"]) if "complete" in self else True
+
+    @property
     def names(self) -> list[str]:
         return [str(n) for n in self["neuron_names"]]
 
@@ -208,8 +285,18 @@ class Run:
         return self.info.get("kind", "")
 
     @property
+    def status(self) -> str:
+        """``running`` (the process ended without saying why, or still runs),
+        ``complete``, ``interrupted`` or ``failed``; see :attr:`info` for where and why."""
+        return self.info.get("status", "")
+
+    @property
     def complete(self) -> bool:
-        return self.info.get("status") == "complete"
+        return self.status == "complete"
+
+    def phase_status(self) -> dict[str, bool]:
+        """Each saved phase, in order, and whether it ran to its end."""
+        return {ph: self.phase(ph).complete for ph in self.phases}
 
     @property
     def arrays(self) -> dict[str, PhaseView]:

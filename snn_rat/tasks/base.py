@@ -35,7 +35,9 @@ def _no_aggregate(summaries: dict[int, dict], config: dict) -> dict:
 
 @dataclass(frozen=True)
 class Task:
-    """``run(cfg, seed, run_dir, progress=..., overrides=...)`` fills ``run_dir``;
+    """``run(cfg, seed, run_dir, progress=..., overrides=..., stop=...)`` fills ``run_dir``
+    (``stop``, a :class:`~snn_rat.core.signals.StopRequest`, is polled where the task can
+    end early, which then raises :class:`snn_rat.loop.Interrupted`);
     ``check(cfg, overrides)`` loads the files the config names, so bad values fail before
     any folder exists; ``figures(run)`` returns the PNG paths it drew."""
 

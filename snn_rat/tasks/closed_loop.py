@@ -173,11 +173,11 @@ def phase_weights(phase: PhaseSpec, circuit, learned: np.ndarray | None) -> np.n
 
 
 def run_phase(loop, files: Files, name: str, phase: PhaseSpec, seed: int, learned: np.ndarray | None = None,
-              progress=None):
+              progress=None, stop=None):
     """Run one phase on ``loop`` and add the task's zone stream; returns its
-    :class:`~snn_rat.results.schema.PhaseData` (raises ``loop.Interrupted`` on Ctrl-C, with
-    the zone stream added to what it carries)."""
-    from ..loop import Interrupted
+    :class:`~snn_rat.results.schema.PhaseData`.  ``loop.Interrupted`` and
+    ``loop.PhaseFailed`` carry the partial record, with the zone stream added."""
+    from ..loop import Interrupted, PhaseFailed
 
     streams = phase.streams or name  # phases sharing a stream name meet the same noise
     try:
@@ -185,9 +185,10 @@ def run_phase(loop, files: Files, name: str, phase: PhaseSpec, seed: int, learne
                              rng=seeding.rng(seed, f"behaviour/{streams}"),
                              world_options={"bumpers": phase.bumpers},
                              weights=phase_weights(phase, files.circuit, learned),
-                             learning=phase.plasticity, vibration_on=phase.vibration, progress=progress)
-    except Interrupted as stop:
-        _add_zone(stop.record, files.arena)
+                             learning=phase.plasticity, vibration_on=phase.vibration, progress=progress,
+                             stop=stop)
+    except (Interrupted, PhaseFailed) as cut:
+        _add_zone(cut.record, files.arena)
         raise
     _add_zone(rec, files.arena)
     return rec
@@ -198,25 +199,41 @@ def _add_zone(rec, arena) -> None:
     tk["in_zone"] = np.array([arena.in_zone(x, y) for x, y in zip(tk["x"], tk["y"])], dtype=float)
 
 
-def run(exp: ClosedLoopExperiment, seed: int, run_dir, progress=None, overrides: tuple[str, ...] = ()) -> None:
+def run(exp: ClosedLoopExperiment, seed: int, run_dir, progress=None, overrides: tuple[str, ...] = (),
+        stop=None) -> None:
     """Run every phase into ``run_dir``: ``phase_<name>.npz`` per phase, ``events.json``,
-    ``schema.json``, ``summary.json``; the resolved files go into ``config.json``."""
-    from ..loop import Interrupted
+    ``schema.json``, ``summary.json``, ``timing.json``; the resolved files go into
+    ``config.json``.
+
+    A phase cut by ``stop`` or by a failure is saved as far as it ran (marked incomplete,
+    with the summary of what exists) and the exception is raised again; no later phase
+    starts.  A hard interrupt (a second Ctrl-C) saves nothing more.
+    """
+    from ..loop import Interrupted, PhaseFailed
 
     loop, f = make_loop(exp, seed, overrides)
-    cfg = store.read_json(run_dir / "config.json")
-    cfg.update(arena=to_dict(f.arena), robot=to_dict(f.robot), urdf=str(f.urdf), circuit=to_dict(f.circuit),
-               bindings=to_dict(f.bindings))
-    store.write_json(run_dir / "config.json", cfg)
-    store.write_json(run_dir / "schema.json", {"streams": streams_for(f.bindings.colors(), (ZONE_STREAM,))})
     records, events, learned = [], [], None
     try:
+        cfg = store.read_json(run_dir / "config.json")
+        cfg.update(arena=to_dict(f.arena), robot=to_dict(f.robot), urdf=str(f.urdf), circuit=to_dict(f.circuit),
+                   bindings=to_dict(f.bindings))
+        store.write_json(run_dir / "config.json", cfg)
+        store.write_json(run_dir / "schema.json", {"streams": streams_for(f.bindings.colors(), (ZONE_STREAM,))})
         for name, phase in exp.phases.items():
+            if stop is not None and stop():
+                raise Interrupted(None, signum=getattr(stop, "signum", None), before=name)
             try:
-                rec = run_phase(loop, f, name, phase, seed, learned, progress)
-            except Interrupted as stop:
-                _save(run_dir, stop.record, records, events, f, exp)
-                raise KeyboardInterrupt from None
+                rec = run_phase(loop, f, name, phase, seed, learned, progress, stop)
+            except Interrupted as cut:
+                if not cut.hard:
+                    _save(run_dir, cut.record, records, events, f, exp)
+                raise
+            except PhaseFailed as cut:
+                try:
+                    _save(run_dir, cut.record, records, events, f, exp)
+                except OSError as exc:
+                    cut.add_note(f"the partial phase {name!r} was not saved: {exc}")
+                raise
             if phase.plasticity:
                 learned = loop.backend.weights()
             records.append(rec)
@@ -227,9 +244,14 @@ def run(exp: ClosedLoopExperiment, seed: int, run_dir, progress=None, overrides:
 
 
 def _save(run_dir, rec, before: list, events: list, f: Files, exp, summary: bool = True) -> None:
+    """Save one phase: its arrays, the events so far, its wall-clock timing and (for a
+    phase cut short) the summary of every phase saved."""
     store.write_arrays(run_dir / f"phase_{rec.name}.npz", rec.arrays())
     events.extend(rec.events)
     store.write_json(run_dir / "events.json", events)
+    timing = store.read_json(run_dir / "timing.json") if (run_dir / "timing.json").exists() else {}
+    timing[rec.name] = {"wall_s": rec.wall_s, **rec.timing}
+    store.write_json(run_dir / "timing.json", timing)
     if summary:
         store.write_json(run_dir / "summary.json", summarize(before + [rec], f.arena, exp))
 

@@ -115,9 +115,13 @@ def _heading_error(info: StepInfo) -> float:
 
 
 def run_world_demo(world, seed: int = 0, script: DemoScript = DemoScript(),
-                   snapshot_every_s: float = 1.0, colors: tuple[str, ...] = ("red",)) -> dict[str, np.ndarray]:
+                   snapshot_every_s: float = 1.0, colors: tuple[str, ...] = ("red",),
+                   stop=None) -> dict[str, np.ndarray]:
     """Drive the scripted path and record every sensor, with ``colors`` found in each
-    camera frame (OpenCV); returns arrays by name."""
+    camera frame (OpenCV); returns arrays by name.  ``stop`` (a callable) is polled at
+    every control tick and ends the demo with :class:`snn_rat.loop.Interrupted`, nothing
+    saved (the demo is one file of about a minute of robot time)."""
+    from ..loop import Interrupted
     from ..perception.color import color_mask
     from ..perception.percept import FrameColors
 
@@ -155,6 +159,8 @@ def run_world_demo(world, seed: int = 0, script: DemoScript = DemoScript(),
     phase, left, right = next(gen)
     n_max = int(round(script.max_s / world.control_period_s))
     for _ in range(n_max):
+        if stop is not None and stop():
+            raise Interrupted(None, signum=getattr(stop, "signum", None))
         step = world.step(left, right)
         obs = step[0]
         record(step, phase)
@@ -233,7 +239,8 @@ def vibration_threshold(bindings) -> float:
     return bindings.inputs[names[0]].threshold_m_s2
 
 
-def run(exp: WorldDemoExperiment, seed: int, run_dir, progress=None, overrides: tuple[str, ...] = ()) -> None:
+def run(exp: WorldDemoExperiment, seed: int, run_dir, progress=None, overrides: tuple[str, ...] = (),
+        stop=None) -> None:
     """Drive the script and save ``world.npz``, ``summary.json`` and the resolved files."""
     from ..results import store
     from ..worlds.pybullet.world import World
@@ -245,7 +252,7 @@ def run(exp: WorldDemoExperiment, seed: int, run_dir, progress=None, overrides: 
     colors = tuple(dict.fromkeys(a.color for a in arena.arcs))
     wall0 = time.perf_counter()
     with World(arena, robot, urdf=urdf, gui=exp.gui) as world:
-        data = run_world_demo(world, seed, exp.script, colors=colors)
+        data = run_world_demo(world, seed, exp.script, colors=colors, stop=stop)
     wall = time.perf_counter() - wall0
     summary = demo_summary(data, vibration_threshold(bindings))
     summary["real_time_factor"] = summary["duration_s"] / wall
