@@ -6,8 +6,9 @@ Runs every phase of ``experiments/associative_learning.toml`` (durations times
 ``--scale``) and prints, per phase and overall, robot seconds per wall second, then the
 wall time per control tick (50 ms of robot time) spent in each part:
 
-- main process: the Brian2 network (neural steps), decoding motion spikes, coding the
-  sensors, recording, and waiting for the world;
+- main process: the Brian2 network (neural steps), decoding motion spikes, the pose
+  estimate (the landmark EKF of ``snn_rat.perception.localisation``), coding the sensors,
+  recording, and waiting for the world;
 - world process (or the same process with ``--local``): physics (with the IMU and
   contacts), the LiDAR scan, the camera frame with OpenCV colour detection, the rest.
 
@@ -32,8 +33,10 @@ def main() -> None:
     ap.add_argument("--scale", type=float, default=1.0, help="multiply every phase duration")
     ap.add_argument("--local", action="store_true", help="step the world in this process")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="override an experiment key, e.g. localisation=odometry")
     args = ap.parse_args()
-    exp = load_experiment("associative_learning")[0]
+    exp = load_experiment("associative_learning", tuple(args.set))[0]
     phases = {k: replace(p, duration_s=p.duration_s * args.scale) for k, p in exp.phases.items()}
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}; "
           f"world {'in this process' if args.local else 'in its own process'}")
@@ -65,7 +68,8 @@ def main() -> None:
     per = 1e3 / ticks
     print(f"\nwall time per 50 ms tick ({ticks} ticks):")
     print(f"  main process   Brian2 network (50 neural steps)  {(main_parts['total'] - tick_parts) * per:6.2f} ms")
-    for k, label in (("decode", "decoding motion spikes"), ("coding", "coding sensors -> drives"),
+    for k, label in (("decode", "decoding motion spikes"), ("localise", "pose estimate (landmark EKF)"),
+                     ("coding", "coding sensors -> drives"),
                      ("recording", "recording"), ("world_wait", "waiting for / talking to the world")):
         print(f"                 {label:<33s} {main_parts.get(k, 0.0) * per:6.2f} ms")
     for k, label in (("physics", "physics, IMU, contacts (10 steps)"), ("lidar", "LiDAR scan (10 Hz)"),

@@ -94,10 +94,11 @@ def test_the_brian2_backend_follows_the_backend_protocol():
     from snn_rat.backends import Backend, make_backend
     from snn_rat.model.circuit import load_circuit
 
-    b = make_backend("brian2", load_circuit("associative"))
+    spec = load_circuit("associative")
+    b = make_backend("brian2", spec)
     assert isinstance(b, Backend)
     snap = b.snapshot()
-    assert snap["weights"].shape == (9,) and snap["v"].shape == (10,)
+    assert snap["weights"].shape == (len(spec.synapses),) and snap["v"].shape == (len(spec.neurons),)
     assert b.plastic_weights().tolist() == [0.05]
     with pytest.raises(ValueError, match="unknown backend"):
         make_backend("loihi9", load_circuit("associative"))

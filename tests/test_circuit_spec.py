@@ -6,12 +6,12 @@ from snn_rat.model.circuit import load_circuit
 from snn_rat.core.config import ConfigError
 
 
-def test_bundled_circuit_has_about_ten_named_neurons():
+def test_bundled_circuit_has_its_sixteen_named_neurons():
     c = load_circuit("associative")
-    assert len(c.neurons) == 10
+    assert len(c.neurons) == 16  # 10 grid, 3 place (3 grid inputs each), vibration, colour, motion
     assert {"vibration", "color", "motion"} <= set(c.names)
     pops = c.populations()
-    assert [c.names[i] for i in pops["grid"]] == ["grid_0", "grid_1", "grid_2", "grid_3"]
+    assert [c.names[i] for i in pops["grid"]] == [f"grid_{k}" for k in range(10)]
     assert len(pops["place"]) == 3 and list(pops) == ["grid", "place", "vibration", "color", "motion"]
     assert [(p.pre, p.post) for p in c.plastic] == [("color", "motion")]
     assert c.initial_weights()[c.plastic_indices()[0]] == pytest.approx(0.05)
@@ -20,8 +20,8 @@ def test_bundled_circuit_has_about_ten_named_neurons():
 
 
 @pytest.mark.parametrize("override,key,words", [
-    ("circuit.synapses[0].pre=grid_9", "circuit.synapses[0].pre", "names no neuron"),
-    ("circuit.neurons[9].name=motor", "circuit.synapses[7].post", "names no neuron"),
+    ("circuit.synapses[0].pre=grid_99", "circuit.synapses[0].pre", "names no neuron"),
+    ("circuit.neurons[15].name=motor", "circuit.synapses[9].post", "names no neuron"),
     ("circuit.lif.tau_m_s=-0.02", "circuit.lif.tau_m_s", "must be > 0"),
     ("circuit.neurons[4].tau_m_s=-1.0", "circuit.neurons[4].tau_m_s", "must be > 0"),
     ("circuit.neurons[1].name=grid_0", "circuit.neurons[1].name", "duplicates"),
@@ -44,5 +44,5 @@ def test_unknown_neuron_in_a_file(tmp_path):
     src = (load_circuit.__globals__["resolve"]("associative", "circuits")).read_text()
     bad = tmp_path / "bad.toml"
     bad.write_text(src.replace('pre = "vibration"', 'pre = "vibrissa"'))
-    with pytest.raises(ConfigError, match=r"bad.toml: circuit.synapses\[7\].pre names no neuron \('vibrissa'"):
+    with pytest.raises(ConfigError, match=r"bad.toml: circuit.synapses\[9\].pre names no neuron \('vibrissa'"):
         load_circuit(bad)

@@ -57,7 +57,8 @@ def test_encoder_drives_grid_cells_from_the_pose_and_the_bound_inputs():
     iv, ic = spec.index("vibration"), spec.index("color")
     r = enc.rates((0.7, 0.0), vibration_peak=0.3, color_fractions={"red": 0.0})
     # grid_1..3 share a firing centre at (0.7, 0): all at their peak rate there
-    assert np.allclose(r[enc.grid_idx[1:]], BIND.inputs["grid_1"].rate_max_hz, rtol=1e-3)  # phases to 4 decimals
+    assert np.allclose(r[enc.grid_idx[1:4]], BIND.inputs["grid_1"].rate_max_hz, rtol=1e-3)  # phases to 4 decimals
+    assert np.all(r[enc.grid_idx[4:]] < 0.9 * BIND.inputs["grid_1"].rate_max_hz)  # the other places' cells
     assert r[iv] == 0 and r[ic] == 0
     assert enc.rates((0.7, 0.0), 9.0, {}, vibration_on=False)[iv] == 0
     assert enc.rates((0.7, 0.0), 9.0, {})[iv] > 0

@@ -284,7 +284,7 @@ def test_twenty_sigints_at_random_ticks(tmp_path, monkeypatch):
         assert all(run.phase(p).complete for p in run.phases[:-1])
         assert np.all(run.phase(phase)["spike_t"] < tick * T)
         if i == 0:
-            assert main_plot(out) == 0 and len(list((out / "figures").glob("*.png"))) == 4
+            assert main_plot(out) == 0 and len(list((out / "figures").glob("*.png"))) == 6
     assert signal.getsignal(signal.SIGINT) is not None
 
 

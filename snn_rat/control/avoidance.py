@@ -39,11 +39,13 @@ class AvoidanceController:
         return bearing
 
     def step(self, state: bh.BehaviourState, counts: np.ndarray, colors: dict, wall: tuple[float, float],
-             dt_s: float, rng: np.random.Generator):
+             dt_s: float, rng: np.random.Generator, orient: bool = False):
         """Returns ``(state, left, right, event)``: wheel surface speeds (m/s) and the
-        avoidance started this tick, if any."""
+        avoidance started this tick, if any; ``orient``: the pose is not known (turn on
+        the spot to find the landmarks)."""
         spikes = {c: sum(counts[i] for i in self.cause_idx.get(c, ())) for c in CAUSES}
         state, v, w, event = bh.step(state, counts[self.motion_idx], spikes["vibration"], spikes["color"],
-                                     self.cue_bearing(colors), wall, dt_s, self.spec, rng, self.cruise_m_s)
+                                     self.cue_bearing(colors), wall, dt_s, self.spec, rng, self.cruise_m_s,
+                                     orient)
         left, right = bh.wheels(v, w, self.wheel_separation_m)
         return state, left, right, event

@@ -16,6 +16,10 @@ with ``b`` the wheel separation.
   colour (else in a random direction), by an angle drawn from ``turn_deg``; then it drives
   straight for ``escape_s`` before exploring again.  Motion spikes during an avoidance do
   not start another one.
+- **orient**: while the robot does not know where it is (a random start, the pose
+  estimate lost: :mod:`snn_rat.perception.localisation`) it turns on the spot at
+  ``orient_rate_rad_s``, as a rat placed in an arena looks around, until the landmarks
+  place it; an avoidance still takes precedence.
 """
 
 from __future__ import annotations
@@ -25,7 +29,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-MODES = ("explore", "backup", "turn", "escape")
+MODES = ("explore", "backup", "turn", "escape", "orient")
 
 
 @dataclass(frozen=True)
@@ -45,10 +49,11 @@ class BehaviourSpec:
     turn_rate_rad_s: float = 2.5
     turn_deg: tuple[float, float] = (120.0, 180.0)
     escape_s: float = 1.5
+    orient_rate_rad_s: float = 1.2
 
     def validate(self, check) -> None:
         check.positive(self, "tau_turn_s", "wall_distance_m", "wall_sector_deg",
-                       "turn_rate_rad_s", "trigger_spikes")
+                       "turn_rate_rad_s", "trigger_spikes", "orient_rate_rad_s")
         check.non_negative(self, "turn_std_rad_s", "backup_s", "backup_speed_m_s", "escape_s", "wall_turn_rad_s")
         check.that(0 < self.turn_deg[0] <= self.turn_deg[1] <= 360, "turn_deg",
                    f"must be [min, max] with 0 < min <= max <= 360 (got {list(self.turn_deg)})")
@@ -82,14 +87,14 @@ def classify(vibration_spikes: float, color_spikes: float) -> str:
 def step(state: BehaviourState, motion_spikes: float, vibration_spikes: float, color_spikes: float,
          color_bearing: float, wall: tuple[float, float], dt_s: float,
          spec: BehaviourSpec, rng: np.random.Generator,
-         cruise_m_s: float) -> tuple[BehaviourState, float, float, Avoidance | None]:
+         cruise_m_s: float, orient: bool = False) -> tuple[BehaviourState, float, float, Avoidance | None]:
     """One control tick: returns the new state, forward speed (m/s), turn rate (rad/s) and
     the avoidance that started this tick, if any.  ``wall`` is
     :func:`snn_rat.perception.lidar.wall_steer` of the tick's LiDAR scan; ``cruise_m_s``
-    the robot's cruise speed."""
+    the robot's cruise speed; ``orient``: the robot does not know where it is."""
     nearest, side = wall
     event = None
-    if state.mode == "explore" and motion_spikes >= spec.trigger_spikes:
+    if state.mode in ("explore", "orient") and motion_spikes >= spec.trigger_spikes:
         cause = classify(vibration_spikes, color_spikes)
         event = Avoidance(cause, int(motion_spikes))
         if math.isfinite(color_bearing):
@@ -123,6 +128,9 @@ def step(state: BehaviourState, motion_spikes: float, vibration_spikes: float, c
         left = state.time_left_s - dt_s
         state = replace(state, time_left_s=left) if left > 1e-9 else BehaviourState("explore")
         return state, v, w, event
+
+    if orient:
+        return BehaviourState("orient", 0.0, state.turn_sign, 0.0), 0.0, spec.orient_rate_rad_s, event
 
     # explore: OU turn rate, exact discretisation
     a = math.exp(-dt_s / spec.tau_turn_s)

@@ -70,8 +70,9 @@ class ClosedLoop:
     """Runs phases of a backend coupled to a world (both by their protocols)."""
 
     def __init__(self, backend, world, encoder: Encoder, perception: Perception,
-                 controller: AvoidanceController, plastic_labels: list[str]):
+                 controller: AvoidanceController, plastic_labels: list[str], localiser=None):
         self.backend = backend
+        self.localiser = localiser  # None: the grid neurons read the odometry
         self.world = world
         self.encoder = encoder
         self.perception = perception
@@ -89,9 +90,11 @@ class ClosedLoop:
     def run_phase(self, name: str, duration_s: float, *, world_seed: int, rng: np.random.Generator,
                   world_options: dict | None = None, weights: np.ndarray | None = None,
                   learning: bool = False, vibration_on: bool = True, progress=None,
-                  stop=None) -> PhaseData:
+                  stop=None, known_start=None) -> PhaseData:
         """Reset the world and the backend, then run ``duration_s`` of closed loop.
 
+        ``known_start`` is the start pose the localiser is told (``None``: it must find
+        the robot from the landmarks, a random start).
         ``weights`` (spec order) start the phase, the circuit file's by default;
         ``learning`` switches plasticity on; ``vibration_on = False`` silences the
         vibration inputs; ``rng`` draws the behaviour's randomness.
@@ -106,6 +109,8 @@ class ClosedLoop:
         self.backend.reset(weights=weights, learning=learning)
         self.perception.reset()
         obs0 = self.world.reset(world_seed, world_options)
+        if self.localiser is not None:
+            self.localiser.reset(known_start)
         n_imu = n * ratio(self.T, self.world.sensor_periods["imu"]) + 16
         self._phase = _PhaseState(
             name=name, n=n, obs=obs0, rng=rng, vibration_on=vibration_on,
@@ -192,12 +197,20 @@ class ClosedLoop:
             ps.counts[k - 1] = counts  # spikes of [t_{k-1}, t_k), produced by tick k-1's drives
             ps.n_counted = k
         percept = self.perception(obs)
+        odom = obs.odom_pose
+        cl0 = clock()
+        if self.localiser is not None:
+            pose = self.localiser.update(obs, percept.colors)
+            localised = self.localiser.localised
+        else:
+            pose, localised = odom, True
+        t_loc = clock() - cl0
+        ps.timing["localise"] = ps.timing.get("localise", 0.0) + t_loc
         state, left, right, event = self.controller.step(ps.state, counts, percept.colors, percept.wall,
-                                                         self.T, ps.rng)
+                                                         self.T, ps.rng, orient=not localised)
         ps.state = state
         c2 = clock()
         fractions = {c: b.fraction for c, b in percept.colors.items()}
-        pose = obs.odom_pose
         rates = self.encoder.rates((pose.x, pose.y), obs.imu.peak, fractions, vibration_on=ps.vibration_on)
         self.backend.set_drives(self.encoder.drives(rates))
         c3 = clock()
@@ -205,7 +218,9 @@ class ClosedLoop:
         rec = ps.ticks
         rec["t"][k] = obs.t
         rec["x"][k], rec["y"][k], rec["yaw"][k] = tp.x, tp.y, tp.yaw
-        rec["odom_x"][k], rec["odom_y"][k], rec["odom_yaw"][k] = pose.x, pose.y, pose.yaw
+        rec["odom_x"][k], rec["odom_y"][k], rec["odom_yaw"][k] = odom.x, odom.y, odom.yaw
+        rec["pose_x"][k], rec["pose_y"][k], rec["pose_yaw"][k] = pose.x, pose.y, pose.yaw
+        rec["localised"][k] = localised
         rec["left"][k], rec["right"][k] = left, right
         rec["vibration_peak"][k] = obs.imu.peak
         for c, blob in percept.colors.items():
@@ -235,7 +250,7 @@ class ClosedLoop:
         c5 = clock()
         tm = ps.timing
         tm["world_wait"] = tm.get("world_wait", 0.0) + (c1 - c0) + (c5 - c4)
-        tm["decode"] = tm.get("decode", 0.0) + (c2 - c1)
+        tm["decode"] = tm.get("decode", 0.0) + (c2 - c1) - t_loc
         tm["coding"] = tm.get("coding", 0.0) + (c3 - c2)
         tm["recording"] = tm.get("recording", 0.0) + (c4 - c3)
         if ps.progress is not None and (k + 1) % 20 == 0:

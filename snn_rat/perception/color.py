@@ -44,11 +44,16 @@ COLOR_TABLE: dict[str, HsvRange] = {
 
 @dataclass(frozen=True)
 class ColorBlob:
-    """Detection result: pixel ``fraction`` in [0, 1] and centroid ``bearing_rad`` (NaN if none)."""
+    """Detection result: pixel ``fraction`` in [0, 1] and centroid ``bearing_rad`` (NaN if
+    none); ``left_rad`` / ``right_rad``: bearings of the left and right boundary of the
+    widest run of columns holding the colour, NaN where that run reaches the image border
+    (the boundary is then not seen).  Bearings are counter-clockwise positive, 0 ahead."""
 
     fraction: float
     bearing_rad: float
     centroid_px: float
+    left_rad: float = math.nan
+    right_rad: float = math.nan
 
 
 def color_mask(image: np.ndarray, color: str, table: dict[str, HsvRange] = COLOR_TABLE) -> np.ndarray:
@@ -79,9 +84,26 @@ def detect_colors(image: np.ndarray, colors: Iterable[str] = ("red",), hfov_deg:
         if count == 0:
             out[name] = ColorBlob(0.0, math.nan, math.nan)
             continue
-        u = float((mask.sum(axis=0) * cols).sum() / count)
-        out[name] = ColorBlob(count / (h * w), math.atan((w / 2 - u) / focal), u)
+        per_col = mask.sum(axis=0)
+        u = float((per_col * cols).sum() / count)
+        left, right = _edges(per_col > 0, w, focal)
+        out[name] = ColorBlob(count / (h * w), math.atan((w / 2 - u) / focal), u, left, right)
     return out
+
+
+def _edges(present: np.ndarray, w: int, focal: float) -> tuple[float, float]:
+    """Bearings of the two boundaries of the widest run of ``present`` columns: the left
+    boundary of column ``u0`` lies at image coordinate ``u0``, the right one of ``u1`` at
+    ``u1 + 1``; a boundary on the image border is NaN."""
+    idx = np.flatnonzero(present)
+    breaks = np.flatnonzero(np.diff(idx) > 1)
+    starts = np.concatenate(([idx[0]], idx[breaks + 1]))
+    ends = np.concatenate((idx[breaks], [idx[-1]]))
+    j = int(np.argmax(ends - starts))
+    u0, u1 = int(starts[j]), int(ends[j])
+    left = math.atan((w / 2 - u0) / focal) if u0 > 0 else math.nan
+    right = math.atan((w / 2 - (u1 + 1)) / focal) if u1 < w - 1 else math.nan
+    return left, right
 
 
 def _check_image(image: np.ndarray) -> None:

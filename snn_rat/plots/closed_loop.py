@@ -216,8 +216,13 @@ def plot_after_learning(run: Run, fig=None):
 
 
 def save_loop_figures(run: Run) -> list[Path]:
+    from .spatial_loop import plot_localisation, plot_place_fields
+
     figs = {"trajectories": plot_trajectories, "raster": lambda r: plot_raster(r),
             "weight": lambda r: plot_weight(r).figure, "spatial_firing": plot_spatial_firing}
+    if run.phases and "tick_pose_x" in run.phase(run.phases[0]):
+        figs["localisation"] = plot_localisation
+        figs["place_fields"] = plot_place_fields
     if "test" in run.phases and "control" in run.phases:
         figs["after_learning"] = plot_after_learning
     return save_all(run, figs)

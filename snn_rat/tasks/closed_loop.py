@@ -15,13 +15,17 @@ pose after each phase) and the summary; the loop (:mod:`snn_rat.loop`) owns the 
 
 from __future__ import annotations
 
+import math
 import statistics
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..analysis.behaviour import distance_to_arc, onsets, zone_entries
+from ..analysis.localisation import error_summary, pose_errors
 from ..control.behaviour import BehaviourSpec
+from ..perception.localisation import MODES as LOCALISATION_MODES
+from ..perception.localisation import LocaliserSpec
 from ..core import seeding
 from ..core.config import ConfigError, to_dict
 from ..core.timebase import is_multiple
@@ -30,6 +34,8 @@ from ..results.schema import Stream, streams_for
 from .base import Task, load_world_files
 
 KINDS = ("closed_loop", "associative_learning")
+STARTS = ("arena", "random")
+START_MARGIN_M = 0.3  # a random start lies this far inside the wall, outside the red zone
 FILES = ("arena", "robot", "circuit", "bindings")
 ZONE_STREAM = Stream("in_zone", "bool", "tick", "the true position lies in the arena's red zone")
 
@@ -46,9 +52,12 @@ class PhaseSpec:
     weight: str = "initial"
     weight_bits: int = 0  # > 0: weights quantised as a chip stores them (snn_rat.model.quantize)
     streams: str = ""     # name of the phase's random streams (world, behaviour); the phase's own by default
+    start: str = "arena"  # "arena": the arena's start pose, told to the localiser; "random": neither told
+    cue_offset_deg: float = 0.0  # every coloured arc rotated by this (deg, counter-clockwise)
 
     def validate(self, check) -> None:
         check.positive(self, "duration_s")
+        check.that(self.start in STARTS, "start", f"must be one of {STARTS} (got {self.start!r})")
         check.that(self.weight_bits == 0 or 2 <= self.weight_bits <= 16, "weight_bits",
                    f"must be 0 (float) or 2-16 (got {self.weight_bits})")
         check.that(self.weight in ("initial", "learned"), "weight",
@@ -78,9 +87,13 @@ class ClosedLoopExperiment:
     gui: bool = False
     phases: dict[str, PhaseSpec] = field(default_factory=_default_phases)
     behaviour: BehaviourSpec = field(default_factory=BehaviourSpec)
+    localisation: str = "landmarks"    # what the grid neurons read: the landmark-corrected estimate, or "odometry"
+    localiser: LocaliserSpec = field(default_factory=LocaliserSpec)
 
     def validate(self, check) -> None:
         check.that(self.kind in KINDS, "kind", f"must be one of {KINDS} for this experiment")
+        check.that(self.localisation in LOCALISATION_MODES, "localisation",
+                   f"must be one of {LOCALISATION_MODES} (got {self.localisation!r})")
         check.that(self.seed >= 0, "seed", f"must be >= 0 (got {self.seed})")
         check.that(len(self.phases) > 0, "phases", "must define at least one phase")
         if self.dt_s is not None:
@@ -133,8 +146,10 @@ def make_loop(exp: ClosedLoopExperiment, seed: int = 0, overrides: tuple[str, ..
     from ..control.avoidance import AvoidanceController
     from ..interface.encoder import Encoder
     from ..loop import ClosedLoop
+    from ..perception.localisation import ArenaMap, Localiser
     from ..perception.percept import Perception
     from ..worlds.pybullet.factory import make_world
+    from ..worlds.pybullet.spec import link_offset_m
 
     f = files or resolve_files(exp, overrides)
     circuit, bindings = f.circuit, f.bindings
@@ -148,9 +163,11 @@ def make_loop(exp: ClosedLoopExperiment, seed: int = 0, overrides: tuple[str, ..
             wheel_separation_m=f.robot.wheel_separation_m,
             motion_idx=circuit.index(bindings.actuator("avoidance")),
             cause_idx={c: tuple(circuit.index(k) for k in bindings.of_channel(c)) for c in ("vibration", "color")})
+        localiser = Localiser(exp.localiser, ArenaMap.from_arena(f.arena),
+                              link_offset_m(f.urdf, f.robot.camera.link)[:2], mode=exp.localisation)
         loop = ClosedLoop(backend, world, Encoder.from_bindings(circuit, bindings),
                           Perception(bindings.colors(), exp.behaviour.wall_sector_deg), controller,
-                          circuit.plastic_labels())
+                          circuit.plastic_labels(), localiser=localiser)
     except BaseException:
         world.close()
         raise
@@ -180,18 +197,45 @@ def run_phase(loop, files: Files, name: str, phase: PhaseSpec, seed: int, learne
     from ..loop import Interrupted, PhaseFailed
 
     streams = phase.streams or name  # phases sharing a stream name meet the same noise
+    options: dict = {"bumpers": phase.bumpers}
+    if phase.cue_offset_deg:
+        options["cue_offset_deg"] = phase.cue_offset_deg
+    if phase.start == "random":
+        options["start"] = random_start(files.arena, seeding.rng(seed, f"start/{streams}"))
+        known = None
+    else:
+        known = arena_start(files.arena)
     try:
         rec = loop.run_phase(name, phase.duration_s, world_seed=seeding.int_seed(seed, f"world/{streams}"),
-                             rng=seeding.rng(seed, f"behaviour/{streams}"),
-                             world_options={"bumpers": phase.bumpers},
+                             rng=seeding.rng(seed, f"behaviour/{streams}"), world_options=options,
                              weights=phase_weights(phase, files.circuit, learned),
                              learning=phase.plasticity, vibration_on=phase.vibration, progress=progress,
-                             stop=stop)
+                             stop=stop, known_start=known)
     except (Interrupted, PhaseFailed) as cut:
         _add_zone(cut.record, files.arena)
         raise
     _add_zone(rec, files.arena)
     return rec
+
+
+def arena_start(arena):
+    """The arena file's start pose."""
+    from ..worlds.observation import Pose
+
+    return Pose(arena.start.x_m, arena.start.y_m, math.radians(arena.start.yaw_deg))
+
+
+def random_start(arena, rng: np.random.Generator):
+    """A pose drawn uniformly over the floor at least :data:`START_MARGIN_M` inside the
+    wall and outside the red zone, heading uniform."""
+    from ..worlds.observation import Pose
+
+    r_max = arena.radius_m - START_MARGIN_M
+    while True:
+        r, a = r_max * math.sqrt(rng.random()), 2 * math.pi * rng.random()
+        x, y = r * math.cos(a), r * math.sin(a)
+        if not arena.in_zone(x, y):
+            return Pose(x, y, float(2 * math.pi * rng.random() - math.pi))
 
 
 def _add_zone(rec, arena) -> None:
@@ -277,7 +321,9 @@ def summarize(records: list, arena, exp: ClosedLoopExperiment) -> dict:
         dist = distance_to_arc(tk["x"], tk["y"], arena) if len(t) else np.array([np.inf])
         pw = tk["plastic_weights"]
         w = pw[:, 0] if pw.shape[1] else np.zeros(0)
+        pos_err, head_err = pose_errors(tk["x"], tk["y"], tk["yaw"], tk["pose_x"], tk["pose_y"], tk["pose_yaw"])
         p = {"duration_s": dur, "complete": rec.complete,
+             "localisation": error_summary(pos_err, head_err),
              "avoidances": causes, "avoidances_total": len(rec.events),
              "bumper_contacts": int(bumps.size),
              "red_zone_entries": zone_entries(tk["in_zone"], t),
@@ -299,6 +345,9 @@ def summarize(records: list, arena, exp: ClosedLoopExperiment) -> dict:
                 p["weight_before_first_contact"] = float(w[bumps[0]]) if len(w) else None
         out["phases"][rec.name] = p
     out["real_time_factor"] = robot_s / wall_s if wall_s > 0 else None
+    out["place_cells"] = place_summary(records, arena, split_phases(to_dict(exp.phases))[1])
+    if any(p.cue_offset_deg or p.start == "random" for p in exp.phases.values()):
+        out["map_rotation_deg"] = map_rotations(records, arena)
     ph = out["phases"]
     learning, fixed = split_phases(to_dict(exp.phases))
     learning = [n for n in learning if n in ph]
@@ -310,6 +359,87 @@ def summarize(records: list, arena, exp: ClosedLoopExperiment) -> dict:
             out[f"{name}_red_zone_entries"] = ph[name]["red_zone_entries"]
             out[f"{name}_closest_to_red_wall_m"] = ph[name]["closest_to_red_wall_m"]
             out[f"{name}_color_avoidances"] = ph[name]["avoidances"]["color"]
+    return out
+
+
+PLACE_BIN_M = 0.05         # rate maps of the place-cell measures: 5 cm bins, on the true pose
+PLACE_SMOOTH_BINS = 2.0    # the test-vs-control correlation smooths both maps (Gaussian, bins)
+
+
+def _is_place(name: str) -> bool:
+    return name.rsplit("_", 1)[0] == "place"
+
+
+def place_summary(records: list, arena, fixed_phases: list[str]) -> dict:
+    """Per place neuron, on its whole-run rate map (true pose, 5 cm bins, unsmoothed): the
+    number of fields (level 0.2 of the peak, >= 4 bins), the share of its spikes inside
+    the largest, the Skaggs information against 100 time-shift shuffles, the field's
+    centre and its distance to the red zone's centre; and the correlation of its test and
+    control maps (the first two phases without plasticity, smoothed by 2 bins)."""
+    from ..analysis import map_correlation, place_cell_stats, rate_map, spike_ticks, square_edges
+
+    recs = [r for r in records if len(r.ticks["t"]) > 1]
+    if not recs:
+        return {}
+    edges = square_edges(arena.radius_m, PLACE_BIN_M)
+    zone = arena.zone_polygon()
+    zc = np.mean(np.asarray(zone), axis=0) if zone else None
+    fixed = [r for r in recs if r.name in fixed_phases][:2]
+    out = {}
+    for name in (n for n in recs[0].names if _is_place(n)):
+        xys, ks, off, maps = [], [], 0, []
+        for r in recs:
+            xy = np.stack([r.ticks["x"], r.ticks["y"]], axis=1)
+            k = spike_ticks(r.spike_t[r.spike_i == r.names.index(name)], r.period_s, len(xy))
+            xys.append(xy)
+            ks.append(k + off)
+            off += len(xy)
+            if r in fixed:
+                maps.append(rate_map(xy, r.period_s, edges, spikes_xy=xy[k], sigma_bins=PLACE_SMOOTH_BINS))
+        st = place_cell_stats(np.concatenate(xys), recs[0].period_s, np.concatenate(ks), edges,
+                              rng=seeding.rng(0, f"analysis/shuffle/{name}"))
+        c = st.fields[0].centroid_m if st.fields else (math.nan, math.nan)
+        out[name] = {"spikes": st.spikes, "fields": st.n_fields, "in_field_fraction": st.in_field_fraction,
+                     "information_bits": st.information_bits, "shuffle_p95_bits": st.shuffle_p95_bits,
+                     "field_centre_m": [float(c[0]), float(c[1])],
+                     "field_area_m2": st.fields[0].area_m2 if st.fields else 0.0,
+                     "to_red_zone_centre_m": float(math.hypot(c[0] - zc[0], c[1] - zc[1])) if zc is not None else None,
+                     "test_control_r": map_correlation(*maps) if len(maps) == 2 else None}
+    return out
+
+
+ROTATION_BIN_M = 0.1       # the map-rotation fit: 10 cm bins smoothed by one bin
+ROTATION_STEP_DEG = 5.0
+
+
+def map_rotations(records: list, arena) -> dict:
+    """For every phase after the first: the rotation (deg, counter-clockwise about the
+    arena's centre, 5 deg steps) that best maps the first phase's grid and place rate maps
+    (true pose) onto this phase's, for the population (mean correlation over neurons) and
+    for each neuron."""
+    from ..analysis import best_rotation, rate_map, spike_ticks, square_edges
+
+    recs = [r for r in records if len(r.ticks["t"]) > 1]
+    if len(recs) < 2:
+        return {}
+    edges = square_edges(arena.radius_m, ROTATION_BIN_M)
+    names = [n for n in recs[0].names if n.rsplit("_", 1)[0] in ("grid", "place")]
+
+    def maps(r):
+        xy = np.stack([r.ticks["x"], r.ticks["y"]], axis=1)
+        out = []
+        for n in names:
+            k = spike_ticks(r.spike_t[r.spike_i == r.names.index(n)], r.period_s, len(xy))
+            out.append(rate_map(xy, r.period_s, edges, spikes_xy=xy[k], sigma_bins=1.0))
+        return out
+
+    ref = maps(recs[0])
+    out = {}
+    for r in recs[1:]:
+        m = maps(r)
+        pop, _ = best_rotation(ref, m, ROTATION_STEP_DEG)
+        per = {n: best_rotation([a], [b], ROTATION_STEP_DEG)[0] for n, a, b in zip(names, ref, m)}
+        out[r.name] = {"population": pop, "neurons": per}
     return out
 
 

@@ -1,11 +1,17 @@
-"""Digests of every value a run saves, for the experiments the redesign must not change.
+"""Digests of every value a run saves, for the experiments whose results must not change
+by accident.
 
-``python tests/reference/make_reference.py OUT.json`` runs each case below through the
-public API (``snn_rat.run_experiment``, the same call on every version of the package) and
-writes, per case, the summary and events with the wall-clock fields left out and, for
-every array of every ``.npz`` file, its dtype, shape and SHA-256.  ``reference.json`` was
-made this way from commit 2886f07; ``tests/test_reference.py`` runs the same cases on the
-current code and compares.
+``python tests/reference/make_reference.py OUT.json [COMMIT]`` runs each case below through
+the public API (``snn_rat.run_experiment``, the same call on every version of the package)
+and writes, per case, the summary and events with the wall-clock fields left out and, for
+every array of every ``.npz`` file, its dtype, shape and SHA-256.
+``tests/test_reference.py`` runs the same cases on the current code and compares.
+
+History of ``reference.json``: first made from 2886f07, against which the layered redesign
+was shown to change no result.  Re-made when the spatial code changed on purpose (the
+landmark-corrected pose and single-field place cells: grid and place spikes, counts and
+rates changed; every event, trajectory, weight and the vibration, colour and motion spikes
+stayed bit for bit the same, checked when re-made).
 """
 
 from __future__ import annotations
@@ -75,8 +81,8 @@ def run_case(name: str, seed: int, root: Path) -> dict:
     return digest_folder(out)
 
 
-def main(path: str) -> None:
-    result = {"made_from": "2886f07", "cases": {}}
+def main(path: str, commit: str = "working tree") -> None:
+    result = {"made_from": commit, "cases": {}}
     with tempfile.TemporaryDirectory() as tmp:
         for name, seed in CASES:
             result["cases"][f"{name}/{seed}"] = run_case(name, seed, Path(tmp))
@@ -85,4 +91,4 @@ def main(path: str) -> None:
 
 
 if __name__ == "__main__":
-    main(sys.argv[1])
+    main(*sys.argv[1:3])

@@ -15,6 +15,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Iterable
 
+import numpy as np
+
 from ...core.config import Check, ConfigError, apply_overrides, build, load_toml
 from ...core.resources import resolve
 from ...core.timebase import is_multiple
@@ -391,8 +393,28 @@ def load_robot(name: str | Path = "rat_bot", overrides: Iterable[str] = ()) -> t
     return spec, urdf
 
 
+def link_offset_m(urdf: str | Path, link: str) -> tuple[float, float, float]:
+    """Position (m) of ``link`` in the base frame: the sum of the fixed joints' origins from
+    the base to it, read from the URDF (rotations of the chain are not applied: the
+    sensors of the bundled robots sit on unrotated joints)."""
+    import xml.etree.ElementTree as ET
+
+    root = ET.parse(urdf).getroot()
+    parent = {j.find("child").get("link"): j for j in root.iter("joint")}
+    if link not in parent and link not in {lk.get("name") for lk in root.iter("link")}:
+        raise ConfigError(str(urdf), "link", f"no link named {link!r}")
+    total = np.zeros(3)
+    while link in parent:
+        joint = parent[link]
+        origin = joint.find("origin")
+        if origin is not None:
+            total += np.array([float(v) for v in origin.get("xyz", "0 0 0").split()])
+        link = joint.find("parent").get("link")
+    return tuple(float(v) for v in total)
+
+
 __all__ = [
     "ArenaSpec", "BumperField", "WallArc", "Start", "RobotSpec", "PhysicsSpec", "LidarSpec",
-    "CameraSpec", "ImuSpec", "OdometrySpec", "COLORS_RGBA", "load_arena", "load_robot",
+    "CameraSpec", "ImuSpec", "OdometrySpec", "COLORS_RGBA", "load_arena", "load_robot", "link_offset_m",
     "ConfigError",
 ]

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -30,7 +31,7 @@ from .bodies import ArenaBodies, RobotBody, build_arena, link_pose, load_robot_b
 from .sensors import Camera, Imu, Lidar, Odometry
 from .spec import ArenaSpec, RobotSpec, load_arena, load_robot
 
-RESET_OPTIONS = ("bumpers", "start")
+RESET_OPTIONS = ("bumpers", "start", "cue_offset_deg")
 
 
 class World:
@@ -90,7 +91,9 @@ class World:
 
         ``options`` (all optional): ``bumpers`` (bool) overrides the arena's
         ``bumpers_enabled``, which is how a task places or removes its props; ``start``
-        (a :class:`Pose`) overrides the arena's start pose.
+        (a :class:`Pose`) overrides the arena's start pose; ``cue_offset_deg`` rotates every
+        coloured arc of the wall by that angle (counter-clockwise), as a cue card is turned
+        between sessions.
         """
         options = dict(options or {})
         unknown = sorted(set(options) - set(RESET_OPTIONS))
@@ -107,7 +110,11 @@ class World:
         if self.gui:
             c.configureDebugVisualizer(pb.COV_ENABLE_RENDERING, 0)
         with_bumpers = self.arena.bumpers_enabled if bumpers is None else bumpers
-        self.bodies = build_arena(c, self.arena, with_bumpers)
+        arena = self.arena
+        offset = float(options.get("cue_offset_deg", 0.0))
+        if offset:
+            arena = replace(arena, arcs=tuple(replace(a, center_deg=a.center_deg + offset) for a in arena.arcs))
+        self.bodies = build_arena(c, arena, with_bumpers)
         s = self.arena.start
         start = start or Pose(s.x_m, s.y_m, math.radians(s.yaw_deg))
         self.robot = load_robot_body(c, self.urdf, spec, start.x, start.y, start.yaw)
