@@ -126,3 +126,18 @@ def test_wheels_and_avoidance_turn_away_from_the_cue():
     near[angles > np.radians(40)] = 0.5
     st, v, w, ev = bh.step(bh.BehaviourState(), 0, 0, 0, math.nan, wall_steer(angles, near, spec.wall_sector_deg), 0.05, spec, rng, CRUISE)
     assert v < CRUISE and w < 0  # more room on the right
+
+
+def test_the_encoder_computes_every_neuron_at_once_bit_for_bit_as_one_by_one():
+    from snn_rat.interface.coding import drive_for_rate
+    from snn_rat.spatial import grid_rate
+
+    spec = load_circuit("associative")
+    enc = Encoder.from_bindings(spec, BIND)
+    rng = np.random.default_rng(4)
+    for _ in range(200):
+        xy = rng.uniform(-1.3, 1.3, 2)
+        r = enc.rates(xy, float(rng.uniform(0, 12)), {"red": float(rng.uniform(0, 1))})
+        assert np.array_equal(r[enc.grid_idx], [float(grid_rate(xy, c)) for c in enc.grid_cells])
+        want = [float(drive_for_rate(r[k], enc.lif[k])) if r[k] > 0 else 0.0 for k in range(len(r))]
+        assert np.array_equal(enc.drives(r), want)

@@ -117,3 +117,12 @@ def test_odometry_localisation_is_the_control(tmp_path):
     d = run.phase("training")
     assert np.array_equal(d.stream("pose_x"), d.stream("odom_x"))
     assert np.array_equal(d.stream("pose_yaw"), d.stream("odom_yaw"))
+
+
+def test_the_landmark_weight_is_eq8_for_one_landmark():
+    from snn_rat.perception.localisation import landmark_weight
+    from snn_rat.spatial.place import landmark_response
+
+    for dd, dth in ((0.0, 0.0), (0.1, 0.2), (-0.3, 3.0), (0.05, -3.1)):
+        want = float(landmark_response([0.5 + dd], [dth], [0.5], [0.0], 0.15, math.radians(12)))
+        assert landmark_weight(dd, dth, 0.15, math.radians(12)) == pytest.approx(want, rel=1e-12)

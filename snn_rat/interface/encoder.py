@@ -12,9 +12,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..model.circuit import CircuitSpec, LifParams
-from ..spatial import GridCell, grid_rate
+from ..spatial import GridCell
+from ..spatial.grid import GridPopulation
 from .bindings import Bindings
-from .coding import drive_for_rate, ramp_rate
+from .coding import ramp_rate
 
 
 @dataclass(frozen=True)
@@ -43,15 +44,20 @@ class Encoder:
                    grid_cells=cells, vibration=vib, color=col,
                    lif=tuple(nrn.lif(spec.lif) for nrn in spec.neurons))
 
+    def __post_init__(self):
+        lif = self.lif
+        object.__setattr__(self, "_grid", GridPopulation(self.grid_cells))
+        object.__setattr__(self, "_lif", {k: np.array([getattr(p, k) for p in lif], dtype=float)
+                                          for k in ("tau_m_s", "v_rest", "v_threshold", "v_reset", "refractory_s")})
+
     def rates(self, pose_xy, vibration_peak: float, color_fractions: dict[str, float],
               vibration_on: bool = True) -> np.ndarray:
         """Target rate (Hz) of every neuron, spec order; unbound neurons get 0.
         ``pose_xy`` (m) is what the grid neurons read; ``vibration_on = False`` silences
         the vibration inputs (a test phase)."""
         r = np.zeros(self.n)
-        xy = np.asarray(pose_xy, dtype=float)
-        for k, cell in zip(self.grid_idx, self.grid_cells):
-            r[k] = float(grid_rate(xy, cell))
+        if len(self.grid_idx):
+            r[self.grid_idx] = self._grid.rates(pose_xy)
         if vibration_on:
             for k, ramp in self.vibration:
                 r[k] = ramp_rate(vibration_peak, *ramp)
@@ -60,8 +66,13 @@ class Encoder:
         return r
 
     def drives(self, rates: np.ndarray) -> np.ndarray:
-        """Drive ``I`` of every neuron for the target rates."""
+        """Drive ``I`` of every neuron for the target rates: :func:`~snn_rat.interface.coding.drive_for_rate` with each
+        neuron's own LIF parameters, over all neurons at once."""
         out = np.zeros(self.n)
-        for k in np.flatnonzero(rates > 0):
-            out[k] = float(drive_for_rate(rates[k], self.lif[k]))
+        on = np.flatnonzero(rates > 0)
+        if len(on):
+            p = {k: v[on] for k, v in self._lif.items()}
+            period = 1.0 / np.minimum(rates[on], 0.999 / np.maximum(p["refractory_s"], 1e-12))
+            eq = np.exp(np.minimum((period - p["refractory_s"]) / p["tau_m_s"], 700.0))
+            out[on] = (p["v_threshold"] * eq - p["v_reset"]) / (eq - 1.0) - p["v_rest"]
         return out

@@ -30,7 +30,7 @@ wheels slip).
   the heading, and with the wall, the pose.
 
 Each landmark is weighed by the paper's landmark response (eq. 8,
-:func:`snn_rat.spatial.place.landmark_response`): ``LP = exp(-(d - d^ref)^2 / sigma_d^2 -
+:func:`snn_rat.spatial.place.landmark_response`, here :func:`landmark_weight`): ``LP = exp(-(d - d^ref)^2 / sigma_d^2 -
 wrap(theta - theta^ref)^2 / sigma_theta^2)`` of what is seen ``(d, theta)`` against what the
 estimate expects ``(d^ref, theta^ref)``; the measurement noise is ``R / max(LP, lp_min)``,
 so a landmark that agrees counts fully and one far from expectation (a misfit, a reflection)
@@ -63,7 +63,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..spatial.place import landmark_response
 from ..worlds.observation import Pose
 
 MODES = ("landmarks", "odometry")
@@ -141,45 +140,83 @@ class WallFix:
 
 
 def fit_wall(angles: np.ndarray, ranges: np.ndarray, radius_m: float, inlier_m: float = 0.04,
-             min_points: int = 60, guess: np.ndarray | None = None, floor_m: float = 0.01) -> WallFix | None:
+             min_points: int = 60, guess: np.ndarray | None = None, floor_m: float = 0.01,
+             directions=None) -> WallFix | None:
     """Fit a circle of radius ``radius_m`` to a scan (robot frame); ``None`` if too few
     returns lie on one.  ``guess``: the expected centre (the estimate's), else an algebraic
-    (Kasa) fit of all returns starts the iteration."""
+    (Kasa) fit of all returns starts the iteration.
+
+    Gauss-Newton on the residuals ``r_i = |q_i - z| - R``: with ``u_i = (q_i - z) / |q_i - z|``
+    the step solves ``(sum u u^T) dz = sum r_i u_i`` over the inliers (``|r_i| < inlier_m``,
+    four times that in the first iteration), a 2 x 2 system solved in closed form; the
+    covariance is ``rms^2 (sum u u^T)^-1 + floor^2 I``.  ``directions``: a
+    :class:`_Directions` that keeps the rays' cos and sin between scans."""
     ok = np.isfinite(ranges)
-    if ok.sum() < min_points:
+    if np.count_nonzero(ok) < min_points:
         return None
-    q = np.stack([ranges[ok] * np.cos(angles[ok]), ranges[ok] * np.sin(angles[ok])], axis=1)
+    cos_a, sin_a = (directions or _Directions())(angles)
+    rr = ranges[ok]
+    qx, qy = rr * cos_a[ok], rr * sin_a[ok]
     if guess is None:
-        A = np.column_stack([2 * q, np.ones(len(q))])
-        b = (q ** 2).sum(axis=1)
-        sol, *_ = np.linalg.lstsq(A, b, rcond=None)
-        z = sol[:2]
+        A = np.column_stack([2 * qx, 2 * qy, np.ones(len(qx))])
+        sol, *_ = np.linalg.lstsq(A, qx * qx + qy * qy, rcond=None)
+        zx, zy = float(sol[0]), float(sol[1])
     else:
-        z = np.asarray(guess, float).copy()
-    keep = np.ones(len(q), bool)
-    for it in range(6):
-        diff = q - z
-        dist = np.hypot(diff[:, 0], diff[:, 1])
+        zx, zy = float(guess[0]), float(guess[1])
+    for it in range(8):
+        dx, dy = qx - zx, qy - zy
+        dist = np.sqrt(dx * dx + dy * dy)
         res = dist - radius_m
-        keep = np.abs(res) < (inlier_m * (4.0 if it == 0 else 1.0))
-        if keep.sum() < min_points:
+        w = (np.abs(res) < (inlier_m * (4.0 if it == 0 else 1.0))).astype(float)
+        if w.sum() < min_points:
             return None
-        J = -diff[keep] / dist[keep, None]
-        step, *_ = np.linalg.lstsq(J, -res[keep], rcond=None)
-        z = z + step
-        if np.hypot(*step) < 1e-5:
+        ux, uy = dx / dist, dy / dist
+        wx, wy = w * ux, w * uy
+        a11, a12, a22 = float(wx @ ux), float(wx @ uy), float(wy @ uy)
+        b1, b2 = float(wx @ res), float(wy @ res)
+        det = a11 * a22 - a12 * a12
+        if det <= 1e-12:
+            return None
+        sx, sy = (a22 * b1 - a12 * b2) / det, (a11 * b2 - a12 * b1) / det
+        zx, zy = zx + sx, zy + sy
+        if it > 0 and sx * sx + sy * sy < 1e-10:
             break
-    diff = q - z
-    dist = np.hypot(diff[:, 0], diff[:, 1])
+    dx, dy = qx - zx, qy - zy
+    dist = np.sqrt(dx * dx + dy * dy)
     res = dist - radius_m
     keep = np.abs(res) < inlier_m
-    n = int(keep.sum())
+    n = int(np.count_nonzero(keep))
     if n < min_points:
         return None
-    rms = float(np.sqrt(np.mean(res[keep] ** 2)))
-    J = -diff[keep] / dist[keep, None]
-    cov = np.linalg.inv(J.T @ J) * max(rms, 1e-3) ** 2 + np.eye(2) * floor_m ** 2
-    return WallFix(centre=z, cov=cov, inliers=n, rms_m=rms)
+    rk = res[keep]
+    rms = math.sqrt(float(rk @ rk) / n)
+    ux, uy = dx[keep] / dist[keep], dy[keep] / dist[keep]
+    a11, a12, a22 = float(ux @ ux), float(ux @ uy), float(uy @ uy)
+    det = a11 * a22 - a12 * a12
+    var = max(rms, 1e-3) ** 2
+    cov = np.array([[a22, -a12], [-a12, a11]]) * (var / det) + np.eye(2) * floor_m ** 2
+    return WallFix(centre=np.array([zx, zy]), cov=cov, inliers=n, rms_m=rms)
+
+
+class _Directions:
+    """cos and sin of a scanner's ray angles, computed once (the angles never change)."""
+
+    def __init__(self):
+        self._angles = self._cs = None
+
+    def __call__(self, angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        if self._angles is None or len(self._angles) != len(angles) or not np.array_equal(self._angles, angles):
+            self._angles = np.array(angles, dtype=float)
+            self._cs = (np.cos(self._angles), np.sin(self._angles))
+        return self._cs
+
+
+def landmark_weight(dd: float, dth: float, sigma_d: float, sigma_theta: float) -> float:
+    """Eq. 8 for one landmark, in scalars (the estimator calls it several times a tick):
+    ``exp(-dd^2 / sigma_d^2 - wrap(dth)^2 / sigma_theta^2)``; the same number as
+    :func:`snn_rat.spatial.place.landmark_response` with one landmark (tested)."""
+    dth = (dth + math.pi) % (2 * math.pi) - math.pi
+    return math.exp(-dd * dd / (sigma_d * sigma_d) - dth * dth / (sigma_theta * sigma_theta))
 
 
 class Localiser:
@@ -192,6 +229,7 @@ class Localiser:
         self.spec, self.map, self.mode = spec, arena, mode
         self.o_cam = np.asarray(camera_offset_m, float)
         self.sigma_theta = math.radians(spec.sigma_theta_deg)
+        self._directions = _Directions()
         self.edge_var = math.radians(spec.edge_sigma_deg) ** 2
         self.reset(None)
 
@@ -228,7 +266,7 @@ class Localiser:
             guess = self._expected_centre() if self.localised else None
             sp = self.spec
             fix = fit_wall(obs.lidar.angles, obs.lidar.ranges, self.map.radius_m, sp.wall_inlier_m,
-                           sp.wall_min_points, guess, sp.wall_sigma_m)
+                           sp.wall_min_points, guess, sp.wall_sigma_m, self._directions)
         edges = []
         if obs.camera.t != self._frame_t:
             self._frame_t = obs.camera.t
@@ -247,30 +285,34 @@ class Localiser:
 
     def _predict(self, odom: np.ndarray, rough: bool) -> None:
         sp = self.spec
-        d = _rot(-self._odom[2]) @ (odom[:2] - self._odom[:2])
-        dpsi = float(_wrap(odom[2] - self._odom[2]))
-        psi = self.s[2]
-        R = _rot(psi)
-        self.s[:2] += R @ d
-        self.s[2] = psi + dpsi
-        F = np.eye(3)
-        F[:2, 2] = R @ np.array([-d[1], d[0]])  # d(R(psi) d)/dpsi
+        c0, s0 = math.cos(self._odom[2]), math.sin(self._odom[2])
+        ex, ey = odom[0] - self._odom[0], odom[1] - self._odom[1]
+        dx, dy = c0 * ex + s0 * ey, -s0 * ex + c0 * ey          # R(-o_psi) (o_k - o_k-1)
+        dpsi = (odom[2] - self._odom[2] + math.pi) % (2 * math.pi) - math.pi
+        c, s_ = math.cos(self.s[2]), math.sin(self.s[2])
+        mx, my = c * dx - s_ * dy, s_ * dx + c * dy              # R(psi) delta
+        self.s[0] += mx
+        self.s[1] += my
+        self.s[2] += dpsi
+        F = np.array([[1.0, 0.0, -my], [0.0, 1.0, mx], [0.0, 0.0, 1.0]])
         f = sp.rough_factor if rough else 1.0
-        st = f * (sp.odom_sigma_m + sp.odom_sigma_per_m * math.hypot(*d))
+        st = f * (sp.odom_sigma_m + sp.odom_sigma_per_m * math.hypot(dx, dy))
         sy = f * (sp.odom_sigma_yaw_rad + sp.odom_sigma_yaw_per_rad * abs(dpsi))
-        Q = np.zeros((3, 3))
-        Q[:2, :2] = st ** 2 * np.eye(2)
-        Q[2, 2] = sy ** 2
-        self.P = F @ self.P @ F.T + Q
+        self.P = F @ self.P @ F.T + np.diag([st * st, st * st, sy * sy])
 
     def _expected_centre(self) -> np.ndarray:
         return _rot(-self.s[2]) @ (np.asarray(self.map.centre) - self.s[:2])
 
     def _kalman(self, nu: np.ndarray, H: np.ndarray, Rm: np.ndarray) -> None:
-        S = H @ self.P @ H.T + Rm
-        K = self.P @ H.T @ np.linalg.inv(S)
+        PH = self.P @ H.T
+        S = H @ PH + Rm
+        if S.shape == (1, 1):
+            K = PH / S[0, 0]
+        else:  # 2 x 2 in closed form
+            det = S[0, 0] * S[1, 1] - S[0, 1] * S[1, 0]
+            K = PH @ (np.array([[S[1, 1], -S[0, 1]], [-S[1, 0], S[0, 0]]]) / det)
         self.s = self.s + K @ nu
-        self.P = (np.eye(3) - K @ H) @ self.P
+        self.P = self.P - K @ PH.T
         self.P = 0.5 * (self.P + self.P.T)
 
     def _update_wall(self, fix: WallFix) -> None:
@@ -278,7 +320,7 @@ class Localiser:
         zhat = self._expected_centre()
         d, th = math.hypot(*fix.centre), math.atan2(fix.centre[1], fix.centre[0])
         dr, thr = math.hypot(*zhat), math.atan2(zhat[1], zhat[0])
-        lp = float(landmark_response([d], [th], [dr], [thr], sp.sigma_d_m, self.sigma_theta))
+        lp = landmark_weight(d - dr, th - thr, sp.sigma_d_m, self.sigma_theta)
         if lp < sp.lp_lost:
             self._disagree += 1
             if self._disagree >= sp.lost_after:
@@ -305,7 +347,7 @@ class Localiser:
         q = float(D @ D)
         pred = math.atan2(D[1], D[0]) - self.s[2]
         nu = float(_wrap(bearing - pred))
-        lp = float(landmark_response([0.0], [bearing], [0.0], [pred], sp.sigma_d_m, self.sigma_theta))
+        lp = landmark_weight(0.0, bearing - pred, sp.sigma_d_m, self.sigma_theta)
         psi = self.s[2]
         dk = np.array([-math.sin(psi) * self.o_cam[0] - math.cos(psi) * self.o_cam[1],
                        math.cos(psi) * self.o_cam[0] - math.sin(psi) * self.o_cam[1]])

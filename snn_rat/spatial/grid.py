@@ -192,3 +192,43 @@ def phase_shift_vector(cell: GridCell, dphase) -> np.ndarray:
     """How far (m) the firing map moves when the phases grow by ``dphase`` cycles:
     ``(M^T)^-1 dphase``."""
     return np.linalg.solve(basis(cell.s, cell.theta).T, np.asarray(dphase, dtype=float))
+
+
+class GridPopulation:
+    """Many grid cells evaluated at one position in one go: :func:`grid_rate` for each
+    cell, the same arithmetic on arrays over the cells (the closed loop calls it every
+    tick; one numpy pass instead of one per cell)."""
+
+    def __init__(self, cells: tuple[GridCell, ...]):
+        self.cells = tuple(cells)
+        c = self.cells
+        self._s = np.array([g.s for g in c])
+        self._c = np.array([math.cos(g.theta) for g in c])
+        self._sn = np.array([math.sin(g.theta) for g in c])
+        self._c60 = np.array([math.cos(g.theta + math.pi / 3) for g in c])
+        self._s60 = np.array([math.sin(g.theta + math.pi / 3) for g in c])
+        self._ph = np.array([g.phase for g in c], dtype=float).reshape(len(c), 2)
+        self._L = np.array([g.spacing_m for g in c])
+        self._kappa = np.array([g.kappa for g in c])
+        self._zeta = np.array([g.zeta for g in c])
+        self._rmax = np.array([g.r_max for g in c])
+
+    def rates(self, p) -> np.ndarray:
+        """Rate of every cell (units of its ``r_max``) at the position ``p = (x, y)`` (m)."""
+        x, y = float(p[0]), float(p[1])
+        g1 = self._s * (self._c * x + self._sn * y) - self._ph[:, 0]
+        g2 = self._s * (self._c60 * x + self._s60 * y) - self._ph[:, 1]
+        f1, f2 = g1 - np.floor(g1), g2 - np.floor(g2)
+        best = None
+        for k1 in (0.0, 1.0):
+            for k2 in (0.0, 1.0):
+                v1, v2 = f1 - k1, f2 - k2
+                q = v1 * v1 + v2 * v2 - v1 * v2
+                best = q if best is None else np.minimum(best, q)
+        u = (self._L * np.sqrt(np.maximum(best, 0.0))) / self._L
+
+        def a(v):
+            return -np.arctan(self._kappa * (v - self._zeta))
+
+        r = self._rmax * (a(u) - a(U_CENTRE)) / (a(0.0) - a(U_CENTRE))
+        return np.clip(r, 0.0, self._rmax)
