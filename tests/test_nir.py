@@ -49,10 +49,10 @@ def test_graph_shapes_names_and_conventions():
     assert isinstance(g.nodes["grid"], nir.Input) and isinstance(g.nodes["motion"], nir.LIF)
     assert isinstance(g.nodes["motion_output"], nir.Output)
     assert g.nodes["grid_to_place"].weight.shape == (3, 10)  # (n_out, n_in)
-    assert np.allclose(g.nodes["motion"].tau, 0.02) and np.allclose(g.nodes["place"].tau, 0.05)
+    assert np.allclose(g.nodes["motion"].tau, 0.02) and np.allclose(g.nodes["place"].tau, 0.1)
     # W = jump * tau_post / r
     assert g.nodes["vibration_to_motion"].weight[0, 0] == pytest.approx(1.5 * 0.02)
-    assert g.nodes["grid_to_place"].weight[0, 1] == pytest.approx(0.21 * 0.05)  # grid_1 -> place_0
+    assert g.nodes["grid_to_place"].weight[0, 1] == pytest.approx(0.11 * 0.1)  # grid_1 -> place_0
     assert g.nodes["grid_to_place"].weight[0, 0] == 0.0                       # grid_0 !-> place_0
     (oja,) = meta["plasticity"]
     assert oja["pre"] == "color" and oja["post"] == "motion" and oja["node"] == "color_to_motion"

@@ -63,8 +63,9 @@ def plot_localisation(run: Run, phase: str | None = None, fig=None):
     return fig
 
 
-def neuron_maps(run: Run, names: list[str], phases: list[str] | None = None, bin_m: float = BIN_M):
-    """Whole-run rate maps (true pose) of ``names``: name -> RateMap."""
+def neuron_maps(run: Run, names: list[str], phases: list[str] | None = None, bin_m: float = BIN_M,
+                sigma_bins: float = 1.0):
+    """Whole-run rate maps (true pose, smoothed by ``sigma_bins``) of ``names``: name -> RateMap."""
     arena = run_arena(run)
     edges = square_edges(arena.radius_m, bin_m)
     xys, spikes = [], {n: [] for n in names}
@@ -81,12 +82,13 @@ def neuron_maps(run: Run, names: list[str], phases: list[str] | None = None, bin
         return {}
     xy = np.concatenate(xys)
     return {n: rate_map(xy, float(run.phase(run.phases[0]).t[1] - run.phase(run.phases[0]).t[0]), edges,
-                        spikes_xy=np.concatenate(spikes[n])) for n in names}
+                        spikes_xy=np.concatenate(spikes[n]), sigma_bins=sigma_bins) for n in names}
 
 
 def plot_place_fields(run: Run, fig=None):
     """Closed-loop rate maps of every grid and place neuron over the whole run (true pose,
-    5 cm bins), place-field outlines (level 0.2 of the peak, >= 4 bins) and bits/spike."""
+    5 cm bins smoothed by one), place-field outlines (level 0.2 of the peak, >= 4 bins) and
+    bits/spike."""
     d0 = run.phase(run.phases[0]) if run.phases else None
     names = [n for n in (d0.names if d0 is not None else []) if n.rsplit("_", 1)[0] in ("grid", "place")]
     maps = neuron_maps(run, names)
@@ -115,6 +117,6 @@ def plot_place_fields(run: Run, fig=None):
         fig.colorbar(im, ax=ax, fraction=0.046, label="Hz")
     for ax in axs[len(names):]:
         ax.axis("off")
-    fig.suptitle("Closed-loop rate maps on the true pose (whole run, 5 cm bins); white: fields at 0.2 of the peak")
+    fig.suptitle("Closed-loop rate maps on the true pose (whole run, 5 cm bins, 5 cm smoothing); white: fields at 0.2 of the peak")
     fig.tight_layout()
     return fig

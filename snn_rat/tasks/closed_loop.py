@@ -362,8 +362,10 @@ def summarize(records: list, arena, exp: ClosedLoopExperiment) -> dict:
     return out
 
 
-PLACE_BIN_M = 0.05         # rate maps of the place-cell measures: 5 cm bins, on the true pose
-PLACE_SMOOTH_BINS = 2.0    # the test-vs-control correlation smooths both maps (Gaussian, bins)
+PLACE_BIN_M = 0.05         # rate maps of the place-cell measures: 5 cm bins, on the true pose,
+PLACE_FIELD_SMOOTH_BINS = 1.0  # smoothed by a 5 cm Gaussian (spikes and occupancy apart), so that
+                           # bins the robot never crossed do not split one field in two
+PLACE_SMOOTH_BINS = 2.0    # the test-vs-control correlation smooths both maps by 10 cm
 
 
 def _is_place(name: str) -> bool:
@@ -371,7 +373,7 @@ def _is_place(name: str) -> bool:
 
 
 def place_summary(records: list, arena, fixed_phases: list[str]) -> dict:
-    """Per place neuron, on its whole-run rate map (true pose, 5 cm bins, unsmoothed): the
+    """Per place neuron, on its whole-run rate map (true pose, 5 cm bins, smoothed by one bin): the
     number of fields (level 0.2 of the peak, >= 4 bins), the share of its spikes inside
     the largest, the Skaggs information against 100 time-shift shuffles, the field's
     centre and its distance to the red zone's centre; and the correlation of its test and
@@ -397,7 +399,7 @@ def place_summary(records: list, arena, fixed_phases: list[str]) -> dict:
             if r in fixed:
                 maps.append(rate_map(xy, r.period_s, edges, spikes_xy=xy[k], sigma_bins=PLACE_SMOOTH_BINS))
         st = place_cell_stats(np.concatenate(xys), recs[0].period_s, np.concatenate(ks), edges,
-                              rng=seeding.rng(0, f"analysis/shuffle/{name}"))
+                              sigma_bins=PLACE_FIELD_SMOOTH_BINS, rng=seeding.rng(0, f"analysis/shuffle/{name}"))
         c = st.fields[0].centroid_m if st.fields else (math.nan, math.nan)
         out[name] = {"spikes": st.spikes, "fields": st.n_fields, "in_field_fraction": st.in_field_fraction,
                      "information_bits": st.information_bits, "shuffle_p95_bits": st.shuffle_p95_bits,
