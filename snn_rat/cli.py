@@ -29,6 +29,9 @@ def cmd_plot(args) -> int:
     except ValueError as exc:
         print(f"snn-rat plot: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:
+        print(f"snn-rat plot: figures of {run.path} not drawn: {exc}", file=sys.stderr)
+        return 1
     for f in paths:
         print(f"figure {f}")
     return 0
@@ -192,7 +195,7 @@ def main(argv: list[str] | None = None) -> int:
     """Exit codes: 0 done; 1 a run failed (its folder says why); 2 bad input (nothing
     written); 130 / 143 a run stopped by SIGINT / SIGTERM (its folder holds the data)."""
     from .core.config import ConfigError
-    from .experiment import RunFailed, RunInterrupted
+    from .experiment import FiguresFailed, RunFailed, RunInterrupted
     from .results.store import RunError
 
     args = build_parser().parse_args(argv)
@@ -203,6 +206,9 @@ def main(argv: list[str] | None = None) -> int:
         return stop.exit_code
     except RunFailed as exc:
         print(f"\nsnn-rat: run failed: {exc}", file=sys.stderr)
+        return 1
+    except FiguresFailed as exc:
+        print(f"\nsnn-rat: {exc}", file=sys.stderr)
         return 1
     except (ConfigError, RunError, ValueError) as exc:
         print(f"snn-rat: error: {exc}", file=sys.stderr)

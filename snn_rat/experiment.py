@@ -88,6 +88,16 @@ class RunFailed(RuntimeError):
         super().__init__(f"{error}; the run folder {self.run_dir} is marked failed")
 
 
+class FiguresFailed(RuntimeError):
+    """The run is complete and saved, but its figures could not be written (no space, no
+    permission); ``snn-rat plot RUN`` draws them later."""
+
+    def __init__(self, run_dir: Path, error: str):
+        self.run_dir, self.error = Path(run_dir), error
+        super().__init__(f"the run is complete, but its figures were not drawn: {error}; "
+                         f"redraw them with: snn-rat plot {self.run_dir}")
+
+
 def _where(cut) -> dict:
     rec = cut.record
     if rec is None:
@@ -140,7 +150,10 @@ def run_experiment(name: str | Path = DEFAULT_EXPERIMENT, out: str | Path | None
         raise RunInterrupted(run_dir, stop.signum, {}, status="complete")
     run = store.load_run(run_dir)
     if figures:
-        save_figures(run)
+        try:
+            save_figures(run)
+        except OSError as exc:
+            raise FiguresFailed(run_dir, describe(exc)) from exc
     return run
 
 

@@ -315,3 +315,25 @@ def test_files_follow_the_umask(tmp_path, umask, mode):
         os.umask(old)
     for name in ("a.json", "b.npz"):
         assert (tmp_path / name).stat().st_mode & 0o777 == mode, name
+
+
+def test_figures_that_do_not_fit_leave_a_complete_run_and_one_line(tmp_path, monkeypatch, capsys):
+    """The data is saved and the run complete; a failed figure write is one line, exit 1,
+    and no half-written PNG."""
+    import errno
+
+    from snn_rat.cli import main
+    from snn_rat.plots import common
+
+    def full(self, path, **kw):
+        Path(path).write_bytes(b"\x89PNG")
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(common.plt.Figure, "savefig", full)
+    out = tmp_path / "run"
+    rc = main(["run", "--out", str(out), "--quiet", "--set", "phases.training.duration_s=1",
+               "--set", "phases.test.duration_s=1", "--set", "phases.control.duration_s=1"])
+    err = capsys.readouterr().err
+    assert rc == 1 and "figures were not drawn" in err and f"snn-rat plot {out}" in err and "Traceback" not in err
+    assert snn_rat.load_run(out).status == "complete"
+    assert not list((out / "figures").glob("*"))

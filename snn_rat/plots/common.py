@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import Callable
 
@@ -18,7 +19,15 @@ def save_all(run: Run, figures: dict[str, Callable], dpi: int = 110) -> list[Pat
     for name, fn in figures.items():
         fig = fn(run)
         path = out / f"{name}.png"
-        fig.savefig(path, dpi=dpi)
-        plt.close(fig)
+        tmp = out / f".{name}.png.tmp"
+        try:
+            fig.savefig(tmp, dpi=dpi, format="png")  # then renamed: never half a figure
+            os.replace(tmp, path)
+        except BaseException:
+            if tmp.exists():
+                tmp.unlink()
+            raise
+        finally:
+            plt.close(fig)
         paths.append(path)
     return paths
