@@ -368,8 +368,17 @@ PLACE_FIELD_SMOOTH_BINS = 1.0  # smoothed by a 5 cm Gaussian (spikes and occupan
 PLACE_SMOOTH_BINS = 2.0    # the test-vs-control correlation smooths both maps by 10 cm
 
 
-def _is_place(name: str) -> bool:
-    return name.rsplit("_", 1)[0] == "place"
+def _group(name: str) -> str:
+    """A neuron's population by name: ``place_2`` -> ``place``."""
+    return name.rsplit("_", 1)[0]
+
+
+def _path_and_spikes(rec, name: str) -> tuple[np.ndarray, np.ndarray]:
+    """A phase's true path, one position per tick, and the tick of each spike of ``name``."""
+    from ..analysis import spike_ticks
+
+    xy = np.stack([rec.ticks["x"], rec.ticks["y"]], axis=1)
+    return xy, spike_ticks(rec.spike_t[rec.spike_i == rec.names.index(name)], rec.period_s, len(xy))
 
 
 def place_summary(records: list, arena, fixed_phases: list[str]) -> dict:
@@ -378,7 +387,7 @@ def place_summary(records: list, arena, fixed_phases: list[str]) -> dict:
     the largest, the Skaggs information against 100 time-shift shuffles, the field's
     centre and its distance to the red zone's centre; and the correlation of its test and
     control maps (the first two phases without plasticity, smoothed by 2 bins)."""
-    from ..analysis import map_correlation, place_cell_stats, rate_map, spike_ticks, square_edges
+    from ..analysis import map_correlation, place_cell_stats, rate_map, square_edges
 
     recs = [r for r in records if len(r.ticks["t"]) > 1]
     if not recs:
@@ -388,11 +397,10 @@ def place_summary(records: list, arena, fixed_phases: list[str]) -> dict:
     zc = np.mean(np.asarray(zone), axis=0) if zone else None
     fixed = [r for r in recs if r.name in fixed_phases][:2]
     out = {}
-    for name in (n for n in recs[0].names if _is_place(n)):
+    for name in (n for n in recs[0].names if _group(n) == "place"):
         xys, ks, off, maps = [], [], 0, []
         for r in recs:
-            xy = np.stack([r.ticks["x"], r.ticks["y"]], axis=1)
-            k = spike_ticks(r.spike_t[r.spike_i == r.names.index(name)], r.period_s, len(xy))
+            xy, k = _path_and_spikes(r, name)
             xys.append(xy)
             ks.append(k + off)
             off += len(xy)
@@ -419,19 +427,18 @@ def map_rotations(records: list, arena) -> dict:
     arena's centre, 5 deg steps) that best maps the first phase's grid and place rate maps
     (true pose) onto this phase's, for the population (mean correlation over neurons) and
     for each neuron."""
-    from ..analysis import best_rotation, rate_map, spike_ticks, square_edges
+    from ..analysis import best_rotation, rate_map, square_edges
 
     recs = [r for r in records if len(r.ticks["t"]) > 1]
     if len(recs) < 2:
         return {}
     edges = square_edges(arena.radius_m, ROTATION_BIN_M)
-    names = [n for n in recs[0].names if n.rsplit("_", 1)[0] in ("grid", "place")]
+    names = [n for n in recs[0].names if _group(n) in ("grid", "place")]
 
     def maps(r):
-        xy = np.stack([r.ticks["x"], r.ticks["y"]], axis=1)
         out = []
         for n in names:
-            k = spike_ticks(r.spike_t[r.spike_i == r.names.index(n)], r.period_s, len(xy))
+            xy, k = _path_and_spikes(r, n)
             out.append(rate_map(xy, r.period_s, edges, spikes_xy=xy[k], sigma_bins=1.0))
         return out
 
