@@ -1,4 +1,4 @@
-"""Command line: ``snn-rat run | seeds | export | world | plot``.
+"""Command line: ``snn-rat run | sweep | export | world | plot``.
 
 Arguments, output folders and progress only; the work is done by library functions.
 """
@@ -40,8 +40,11 @@ def cmd_plot(args) -> int:
 def cmd_export_nir(args) -> int:
     from .export.nir import decode_metadata, run_snapshot, to_nir, write
     from .model.circuit import load_circuit
+    from .model.quantize import MAX_BITS, MIN_BITS
     from .results.store import load_run
 
+    if args.weight_bits is not None and not MIN_BITS <= args.weight_bits <= MAX_BITS:
+        raise ValueError(f"--weight-bits must be from {MIN_BITS} to {MAX_BITS} (got {args.weight_bits})")
     if args.run:
         spec, weights, source = run_snapshot(load_run(args.run), args.at)
     else:
@@ -64,37 +67,29 @@ def cmd_export_nir(args) -> int:
     return 0
 
 
-def cmd_seeds(args) -> int:
-    from .experiment import load_experiment, run_seeds
+def cmd_sweep(args) -> int:
+    """``snn-rat sweep`` (and its alias ``seeds``): see :mod:`snn_rat.sweep`."""
+    from .sweep import main_log, parse_seeds, parse_vary, summary_lines, sweep
 
-    overrides = tuple(args.set or ())
-    load_experiment(args.experiment, overrides)  # fail before creating a folder
-    seeds = _parse_seeds(args.seeds)
-    res = run_seeds(args.experiment, seeds, args.out, overrides,
-                    progress=None if args.quiet else ProgressBar())
-    from .experiment import summary_lines
-    from .results.store import load_run
-
-    print(f"seeds {seeds} -> {args.out}/seeds.json")
-    for seed in res["summaries"]:
-        lines = summary_lines(load_run(Path(args.out) / f"seed-{seed}"))
-        print(f"  seed {seed}: " + "; ".join(lines))
-    for k, v in res.get("median", {}).items():
-        print(f"  median {k}: {v:g}")
-    return 0
-
-
-def _parse_seeds(text: str) -> list[int]:
-    out: list[int] = []
-    for part in text.split(","):
-        if "-" in part:
-            a, b = part.split("-", 1)
-            out.extend(range(int(a), int(b) + 1))
-        elif part.strip():
-            out.append(int(part))
-    if not out or any(s < 0 for s in out):
-        raise SystemExit(f"snn-rat seeds: bad --seeds {text!r} (e.g. 0-4 or 0,2,5)")
-    return out
+    seeds = parse_seeds(args.seeds)
+    vary = parse_vary(getattr(args, "vary", None))
+    if args.workers is not None and args.workers < 1:
+        raise ValueError(f"--workers must be >= 1 (got {args.workers})")
+    res = sweep(args.experiment, seeds, vary, tuple(args.set or ()), args.out, workers=args.workers,
+                scheduler=args.scheduler, run_figures=args.run_figures,
+                log=None if args.quiet else main_log)
+    print(f"sweep {args.out}: {sum(r.status == 'complete' for r in res.rows)} of {len(res.rows)} runs complete, "
+          f"{res.simulated} simulated now")
+    for line in summary_lines(res):
+        print(f"  {line}")
+    print(f"  results {Path(args.out) / 'results.csv'}")
+    print(f"  statistics {Path(args.out) / 'sweep.json'}")
+    for f in res.figures:
+        print(f"  figure {f}")
+    failed = [r for r in res.rows if r.status != "complete"]
+    for r in failed:
+        print(f"  not complete: {r.spec.folder} ({r.status})", file=sys.stderr)
+    return 1 if failed else 0
 
 
 class ProgressBar:
@@ -121,9 +116,11 @@ class ProgressBar:
 
 
 def cmd_run(args) -> int:
-    from .experiment import load_experiment, run_experiment, summary_lines
+    from .experiment import check_seed, load_experiment, run_experiment, summary_lines
 
     overrides = tuple(args.set or ())
+    if args.seed is not None:
+        check_seed(args.seed)
     cfg, path, _ = load_experiment(args.experiment, overrides)  # fail before creating a folder
     print(f"snn-rat run: {path} (seed {cfg.seed if args.seed is None else args.seed})")
     run = run_experiment(args.experiment, out=args.out, seed=args.seed, overrides=overrides,
@@ -152,13 +149,22 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.set_defaults(func=cmd_run)
 
-    sd = sub.add_parser("seeds", help="run an experiment for several seeds and summarise them")
-    sd.add_argument("experiment", nargs="?", default=DEFAULT_EXPERIMENT)
-    sd.add_argument("--seeds", default="0-4", help="e.g. 0-4 or 0,2,5 (default 0-4)")
-    sd.add_argument("--out", required=True, help="folder for seed-N run folders and seeds.json")
-    sd.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a key (repeatable)")
-    sd.add_argument("--quiet", action="store_true", help="no progress bar")
-    sd.set_defaults(func=cmd_seeds)
+    sw = sub.add_parser("sweep", aliases=["seeds"],
+                        help="run an experiment over seeds and a grid of values, on Dask; statistics and figures")
+    sw.add_argument("experiment", nargs="?", default=DEFAULT_EXPERIMENT)
+    sw.add_argument("--seeds", default="0-4", help="e.g. 0-19 or 0,2,5 (default 0-4)")
+    sw.add_argument("--vary", action="append", metavar="KEY=V1,V2,...",
+                    help="a key to vary over these values, e.g. circuit.plastic[0].eta=1e-4,3e-4 (repeatable: "
+                         "every combination)")
+    sw.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a key for every run (repeatable)")
+    sw.add_argument("--out", required=True, help="sweep folder: runs/, results.csv, sweep.json, figures/ "
+                                                 "(rerun the same command to finish an interrupted sweep)")
+    where = sw.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, help="worker processes of a local Dask cluster (default: the cores)")
+    where.add_argument("--scheduler", help="address of a running Dask scheduler, e.g. tcp://10.0.0.1:8786")
+    sw.add_argument("--run-figures", action="store_true", help="also draw every run's own figures")
+    sw.add_argument("--quiet", action="store_true", help="no progress lines")
+    sw.set_defaults(func=cmd_sweep)
 
     ex = sub.add_parser("export", help="export the circuit to a neuromorphic exchange format")
     exs = ex.add_subparsers(dest="format", required=True)
@@ -197,12 +203,16 @@ def main(argv: list[str] | None = None) -> int:
     from .core.config import ConfigError
     from .experiment import FiguresFailed, RunFailed, RunInterrupted
     from .results.store import RunError
+    from .sweep import SweepInterrupted
 
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
     except RunInterrupted as stop:
         print(f"\nsnn-rat: {stop.message}", file=sys.stderr)
+        return stop.exit_code
+    except SweepInterrupted as stop:
+        print(f"\nsnn-rat: {stop}", file=sys.stderr)
         return stop.exit_code
     except RunFailed as exc:
         print(f"\nsnn-rat: run failed: {exc}", file=sys.stderr)

@@ -10,6 +10,8 @@ is an error rather than silently ignored.
 
 from __future__ import annotations
 
+import hashlib
+import json
 import traceback
 from pathlib import Path
 
@@ -33,9 +35,10 @@ def _addresses_file(item: str) -> bool:
     return _head(item) in OTHER_FILES and key != _head(item)
 
 
-def load_experiment(name: str | Path, overrides: tuple[str, ...] = ()):
+def load_experiment(name: str | Path, overrides: tuple[str, ...] = (), *, resolved: bool = False):
     """Read and validate an experiment file (a path or a bundled name) and the files it
-    names; returns ``(config, path, task)``."""
+    names; returns ``(config, path, task)``, and with ``resolved=True`` also the files it
+    names as loaded (what the task's ``check`` returns; ``None`` for a task without one)."""
     path = resolve(name, "experiments")
     raw = load_toml(path)
     kind = raw.get("kind")
@@ -51,9 +54,44 @@ def load_experiment(name: str | Path, overrides: tuple[str, ...] = ()):
     raw = apply_overrides(raw, own, "", str(path))
     source = f"{path} (with --set {' --set '.join(own)})" if own else str(path)
     cfg = build(task.config, raw, source)
-    if task.check:
-        task.check(cfg, tuple(o for o in overrides if _addresses_file(o)))
-    return cfg, path, task
+    try:
+        files = task.check(cfg, tuple(o for o in overrides if _addresses_file(o))) if task.check else None
+    except ConfigError as exc:
+        if exc.source != "experiment":
+            raise
+        raise ConfigError(source, exc.key, exc.message) from None
+    return (cfg, path, task, files) if resolved else (cfg, path, task)
+
+
+def _canonical(obj):
+    """Plain data for hashing: dataclasses as dicts, paths by file name only (a path
+    differs between machines and installs, the file it names does not)."""
+    if isinstance(obj, Path):
+        return obj.name
+    obj = to_dict(obj)
+    if isinstance(obj, dict):
+        return {str(k): _canonical(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_canonical(v) for v in obj]
+    return obj
+
+
+def config_hash(cfg, files, seed: int) -> str:
+    """SHA-256 (hex) of what decides a run's result: the resolved experiment, the resolved
+    files it names (arena, robot, circuit, bindings, after every override) and the seed.
+    ``run.json`` keeps it, so a sweep can tell a finished run of the same config from one
+    of another."""
+    data = {"experiment": _canonical(cfg), "files": _canonical(files), "seed": int(seed)}
+    text = json.dumps(data, sort_keys=True, allow_nan=True, default=str)
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def check_seed(seed) -> int:
+    """A seed is a whole number >= 0 (the streams of :mod:`snn_rat.core.seeding` are
+    keyed by it)."""
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ConfigError("--seed", "seed", f"must be a whole number >= 0 (got {seed!r})")
+    return seed
 
 
 class RunInterrupted(KeyboardInterrupt):
@@ -121,13 +159,13 @@ def run_experiment(name: str | Path = DEFAULT_EXPERIMENT, out: str | Path | None
     """
     from .loop import Interrupted, describe  # the loop pulls in OpenCV: not at import
 
-    cfg, path, task = load_experiment(name, tuple(overrides))
+    cfg, path, task, files = load_experiment(name, tuple(overrides), resolved=True)
     others = tuple(o for o in overrides if _addresses_file(o))
-    seed = cfg.seed if seed is None else seed
+    seed = check_seed(cfg.seed if seed is None else seed)
     out = Path(out) if out is not None else store.unique_run_dir(cfg.name)
     config = {"experiment": to_dict(cfg), "source": str(path), "seed": seed,
               "overrides": list(overrides)}
-    run_dir = store.create_run_dir(out, task.kind, seed, config)
+    run_dir = store.create_run_dir(out, task.kind, seed, config, config_hash=config_hash(cfg, files, seed))
     with StopRequest() as stop:
         try:
             task.run(cfg, seed, run_dir, progress=progress, overrides=others, stop=stop)
@@ -181,21 +219,3 @@ def summary_lines(run: store.Run) -> list[str]:
         return get_task(run.kind).summary_lines(run)
     except KeyError:
         return []
-
-
-def run_seeds(name: str | Path, seeds, out: str | Path, overrides: tuple[str, ...] = (),
-              progress=None) -> dict:
-    """Run an experiment once per seed into ``out/seed-N`` and write ``out/seeds.json``:
-    every seed's summary and what its task aggregates over them (medians)."""
-    out = Path(out)
-    if out.exists() and any(out.iterdir()):
-        raise store.RunError(f"{out}: folder is not empty; refusing to overwrite it (choose another --out)")
-    cfg, _, task = load_experiment(name, tuple(overrides))
-    rows = {}
-    for seed in seeds:
-        run = run_experiment(name, out=out / f"seed-{seed}", seed=seed, overrides=overrides, progress=progress)
-        rows[seed] = run.summary
-    result: dict = {"experiment": str(name), "seeds": list(seeds), "summaries": rows}
-    result.update(task.aggregate(rows, to_dict(cfg)))
-    store.write_json(out / "seeds.json", result)
-    return result

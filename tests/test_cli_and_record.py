@@ -100,16 +100,39 @@ def test_atomic_write_leaves_no_temp_files(tmp_path):
 
 
 def test_seed_lists_and_a_sweep_refuses_a_used_folder(tmp_path, capsys):
-    from snn_rat.cli import _parse_seeds
+    from snn_rat.core.config import ConfigError
+    from snn_rat.sweep import parse_seeds
 
-    assert _parse_seeds("0-4") == [0, 1, 2, 3, 4]
-    assert _parse_seeds("0,2,5") == [0, 2, 5]
-    assert _parse_seeds("1-2,7") == [1, 2, 7]
-    with pytest.raises(SystemExit):
-        _parse_seeds("")
+    assert parse_seeds("0-4") == [0, 1, 2, 3, 4]
+    assert parse_seeds("0,2,5") == [0, 2, 5]
+    assert parse_seeds("1-2,7") == [1, 2, 7]
+    for bad in ("", "x", "4-1", "-3", "1.5"):
+        with pytest.raises(ConfigError, match="seeds"):
+            parse_seeds(bad)
     used = tmp_path / "sweep"
     used.mkdir()
     (used / "keep.txt").write_text("mine")
-    assert main(["seeds", "--seeds", "0", "--out", str(used), "--quiet"]) == 2
-    assert "not empty" in capsys.readouterr().err
+    assert main(["sweep", "--seeds", "0", "--out", str(used), "--quiet"]) == 2
+    assert "not empty and holds no sweep" in capsys.readouterr().err
     assert (used / "keep.txt").read_text() == "mine" and len(list(used.iterdir())) == 1
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["run", "--set", "phases.training.duration_s=1e12"], ["phases.training.duration_s", "PB of memory",
+                                                          "associative_learning.toml"]),
+    (["run", "--seed", "-3"], ["--seed", ">= 0", "-3"]),
+    (["seeds", "--seeds", "x"], ["--seeds", "0-4", "'x'"]),
+    (["sweep", "--seeds", "0", "--vary", "circuit.plastic[0].eta"], ["--vary", "KEY=V1,V2"]),
+    (["sweep", "--seeds", "0", "--vary", "circuit.plasticity.eta=1e-4,3e-4"], ["plasticity"]),
+    (["export", "nir", "--weight-bits", "99"], ["--weight-bits", "2 to 16", "99"]),
+])
+def test_bad_command_lines_fail_cleanly_and_write_nothing(argv, words, tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    out = tmp_path / "out"
+    tail = ["-o", str(out / "c.nir")] if argv[0] == "export" else ["--out", str(out)]
+    assert main(argv + tail) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and "invalid literal" not in err
+    for w in words:
+        assert w in err, (w, err)
+    assert not out.exists() and not (tmp_path / "runs").exists()

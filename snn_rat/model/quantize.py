@@ -13,12 +13,14 @@ import numpy as np
 
 from .circuit import CircuitSpec
 
+MIN_BITS, MAX_BITS = 2, 16   # a sign and one magnitude bit, up to a 16-bit word
+
 
 def quantize(w: np.ndarray, bits: int) -> tuple[np.ndarray, int]:
     """Weights on a signed ``bits``-bit mantissa with one shared power-of-two exponent (the
     Loihi scheme): ``w_q = m 2^e``, ``|m| <= 2^(bits-1) - 1``.  Returns ``(w_q, e)``."""
-    if bits < 2:
-        raise ValueError(f"weight_bits must be >= 2 (got {bits})")
+    if isinstance(bits, bool) or not isinstance(bits, (int, np.integer)) or not MIN_BITS <= bits <= MAX_BITS:
+        raise ValueError(f"weight_bits must be a whole number from {MIN_BITS} to {MAX_BITS} (got {bits!r})")
     w = np.asarray(w, dtype=float)
     top = float(np.max(np.abs(w))) if w.size else 0.0
     mmax = 2 ** (bits - 1) - 1

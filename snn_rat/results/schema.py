@@ -119,3 +119,11 @@ class PhaseData:
                    colors=np.array(self.colors, dtype=str),
                    complete=np.array(self.complete))
         return out
+
+
+def record_bytes(n_ticks: int, n_fields: int, n_neurons: int, n_plastic: int, imu_per_tick: int) -> int:
+    """Bytes a phase of ``n_ticks`` ticks allocates for its record before it starts (the
+    arrays :meth:`snn_rat.loop.ClosedLoop.run_phase` creates: float64 tick streams and weights, int16
+    counts, float32 rates, float64 IMU time and value); spikes come on top."""
+    per_tick = 8 * n_fields + 8 * n_plastic + (2 + 4) * n_neurons + 16 * imu_per_tick
+    return int(n_ticks) * per_tick + 16 * 16

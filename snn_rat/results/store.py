@@ -3,7 +3,8 @@
 A run is a folder::
 
     run.json        kind, status (running | complete | interrupted | failed), seed, package
-                    version; for a run cut short, where it stopped and why
+                    version, the hash of the resolved config; for a run cut short, where
+                    it stopped and why
     timing.json     wall-clock time of each phase and of the parts of its tick
     config.json     the resolved configuration (every key, after overrides)
     schema.json     every recorded stream with its unit and rate (closed-loop runs)
@@ -158,8 +159,9 @@ def unique_run_dir(name: str, root: str | Path = "runs") -> Path:
             continue
 
 
-def create_run_dir(out: str | Path, kind: str, seed: int, config: dict) -> Path:
-    """Create a new run folder at ``out`` and mark it running.
+def create_run_dir(out: str | Path, kind: str, seed: int, config: dict, config_hash: str | None = None) -> Path:
+    """Create a new run folder at ``out`` and mark it running; ``config_hash`` (of the
+    resolved config, :func:`snn_rat.experiment.config_hash`) goes into ``run.json``.
 
     ``out`` must not exist or be an empty folder: an existing run is never overwritten.
     """
@@ -171,7 +173,10 @@ def create_run_dir(out: str | Path, kind: str, seed: int, config: dict) -> Path:
             raise RunError(f"{out}: folder is not empty; refusing to overwrite it (choose another --out)")
     out.mkdir(parents=True, exist_ok=True)
     write_json(out / "config.json", config)
-    _write_run_file(out, {"kind": kind, "status": "running", "seed": seed, "version": __version__})
+    info = {"kind": kind, "status": "running", "seed": seed, "version": __version__}
+    if config_hash is not None:
+        info["config_hash"] = config_hash
+    _write_run_file(out, info)
     return out
 
 

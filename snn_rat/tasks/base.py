@@ -3,7 +3,8 @@
 A task has a typed config (a strict dataclass, :mod:`snn_rat.core.config`), names the
 other files its overrides may address (``arena``, ``robot``, ``circuit``, ``bindings``),
 runs into a run folder, says what its summary means on the command line, draws its
-figures from the saved run, and aggregates summaries over seeds.
+figures from the saved run, and says what a sweep over seeds reports: its headline
+outcomes, the phases it compares pairwise, and the sweep's figures.
 """
 
 from __future__ import annotations
@@ -29,10 +30,6 @@ def _no_lines(run) -> list[str]:
     return []
 
 
-def _no_aggregate(summaries: dict[int, dict], config: dict) -> dict:
-    return {}
-
-
 @dataclass(frozen=True)
 class Task:
     """``run(cfg, seed, run_dir, progress=..., overrides=..., stop=...)`` fills ``run_dir``
@@ -48,4 +45,9 @@ class Task:
     files: tuple[str, ...] = ()
     check: Callable[..., Any] | None = None
     summary_lines: Callable[[Any], list[str]] = _no_lines
-    aggregate: Callable[..., dict] = _no_aggregate   # (summaries by seed, experiment config)
+    # for sweeps (snn_rat.sweep): the dotted summary keys printed first, from the resolved
+    # experiment config; the phase pairs (a, b) compared seed by seed as a - b; the
+    # figures drawn over a sweep's runs
+    headline: Callable[[dict], list[str]] | None = None
+    pairs: Callable[[dict], list[tuple[str, str]]] | None = None
+    sweep_figures: Callable[..., list[Path]] | None = None

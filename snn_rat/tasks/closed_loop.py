@@ -16,7 +16,7 @@ pose after each phase) and the summary; the loop (:mod:`snn_rat.loop`) owns the 
 from __future__ import annotations
 
 import math
-import statistics
+import os
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -135,7 +135,54 @@ def resolve_files(exp: ClosedLoopExperiment, overrides: tuple[str, ...] = ()) ->
     if exp.behaviour.backup_speed_m_s > robot.max_wheel_speed_m_s:
         raise ConfigError("experiment", "behaviour.backup_speed_m_s",
                           f"must not exceed robot.max_wheel_speed_m_s={robot.max_wheel_speed_m_s}")
-    return Files(arena, robot, urdf, circuit, bindings)
+    files = Files(arena, robot, urdf, circuit, bindings)
+    check_memory(exp, files)
+    return files
+
+
+def available_memory_bytes() -> int | None:
+    """Memory the system can give now (``MemAvailable`` of ``/proc/meminfo``, else the
+    physical memory), or ``None`` where neither can be read."""
+    try:
+        with open("/proc/meminfo", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def _size(n: float) -> str:
+    for unit in ("B", "KB", "MB", "GB", "TB", "PB"):
+        if n < 1000 or unit == "PB":
+            return f"{n:.3g} {unit}"
+        n /= 1000.0
+
+
+def check_memory(exp: ClosedLoopExperiment, files: Files, available: int | None = None) -> None:
+    """Refuse, before any run folder exists, phases whose records would not fit in memory:
+    every phase's record stays in memory until the run ends (:func:`record_bytes`); the
+    error names the longest phase's ``duration_s`` and the memory it needs."""
+    from ..results.schema import record_bytes, tick_fields
+
+    period = files.robot.physics.control_period_s
+    imu = max(1, int(round(period / files.robot.imu.period_s)))
+    n_fields = len(tick_fields(files.bindings.colors())) + 1   # + the red-zone stream
+    need = {name: record_bytes(int(round(p.duration_s / period)), n_fields, len(files.circuit.neurons),
+                               len(files.circuit.plastic), imu)
+            for name, p in exp.phases.items()}
+    total = sum(need.values())
+    available = available_memory_bytes() if available is None else available
+    if available is not None and total > available:
+        name = max(need, key=need.get)
+        raise ConfigError("experiment", f"phases.{name}.duration_s",
+                          f"= {exp.phases[name].duration_s:g} s would need {_size(need[name])} of memory for its "
+                          f"record ({_size(total)} for every phase), more than the {_size(available)} "
+                          f"available; shorten it")
 
 
 def make_loop(exp: ClosedLoopExperiment, seed: int = 0, overrides: tuple[str, ...] = (),
@@ -477,27 +524,32 @@ def summary_lines(run) -> list[str]:
     return out
 
 
-def aggregate(summaries: dict[int, dict], config: dict) -> dict:
-    """Medians over seeds of what the paper's claims rest on: contacts per minute and the
-    end weight of the first phase that learned; zone entries and colour avoidances (with
-    their minimum) of every phase that did not."""
-    rows = [s.get("phases", {}) for s in summaries.values()]
-    if not rows:
-        return {}
+def headline(config: dict) -> list[str]:
+    """The outcomes the paper's claims rest on, as dotted summary keys: contacts per minute
+    and the end weight of the first phase that learned; zone entries and colour
+    avoidances of every phase that did not."""
     learn, fixed = split_phases(config.get("phases", {}))
-    out: dict = {"median": {}}
-    if learn and all(learn[0] in r for r in rows):
-        tr = [r[learn[0]] for r in rows]
-        out["median"]["bumper_contacts_per_min_first_third"] = statistics.median(t["bumper_contacts_per_min_first_third"] for t in tr)
-        out["median"]["bumper_contacts_per_min_last_third"] = statistics.median(t["bumper_contacts_per_min_last_third"] for t in tr)
-        out["median"]["weight_end"] = statistics.median(t["weight_end"] for t in tr)
+    out = []
+    if learn:
+        p = f"phases.{learn[0]}."
+        out += [p + "bumper_contacts_per_min_first_third", p + "bumper_contacts_per_min_last_third",
+                p + "weight_end"]
     for ph in fixed:
-        if not all(ph in r for r in rows):
-            continue
-        out["median"][f"{ph}_red_zone_entries"] = statistics.median(r[ph]["red_zone_entries"] for r in rows)
-        out["median"][f"{ph}_color_avoidances"] = statistics.median(r[ph]["avoidances"]["color"] for r in rows)
-        out[f"min_{ph}_color_avoidances"] = min(r[ph]["avoidances"]["color"] for r in rows)
+        out += [f"phases.{ph}.red_zone_entries", f"phases.{ph}.avoidances.color"]
     return out
+
+
+def pairs(config: dict) -> list[tuple[str, str]]:
+    """Each phase without plasticity against the phase named ``control`` (same seed: same
+    start, same exploration noise; only the weight differs)."""
+    _, fixed = split_phases(config.get("phases", {}))
+    return [(ph, "control") for ph in fixed if ph != "control"] if "control" in fixed else []
+
+
+def sweep_figures(out, points, rows, stats, headline_keys) -> list:
+    from ..plots.sweep import save_sweep_figures
+
+    return save_sweep_figures(out, points, rows, stats, headline_keys)
 
 
 def figures(run):
@@ -507,4 +559,5 @@ def figures(run):
 
 
 TASK = Task(kind="closed_loop", config=ClosedLoopExperiment, run=run, figures=figures, files=FILES,
-            check=resolve_files, summary_lines=summary_lines, aggregate=aggregate)
+            check=resolve_files, summary_lines=summary_lines, headline=headline, pairs=pairs,
+            sweep_figures=sweep_figures)
