@@ -464,13 +464,13 @@ class SweepInterrupted(KeyboardInterrupt):
                          f"in {result.out}; run the same command again to finish it")
 
 
-def prepare_worker() -> None:
+def prepare_worker():
     """Run on each worker before its first task, in the worker's main thread: import
     Brian2 there (it installs its SIGINT handler at import, which only the main thread
     may do; tasks run in a worker thread)."""
-    import importlib
+    from .backends.brian2 import Brian2Backend  # imports Brian2 itself
 
-    importlib.import_module("brian2")
+    return Brian2Backend
 
 
 def _plugin():

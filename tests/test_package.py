@@ -37,6 +37,9 @@ HOMES = {
     "nir": ("export/nir.py", "backends/snntorch_replay.py"),
     "torch": ("backends/snntorch_replay.py",),
     "snntorch": ("backends/snntorch_replay.py",),
+    "dask": ("sweep.py",),
+    "distributed": ("sweep.py",),
+    "scipy": ("analysis/stats.py",),
 }
 
 
