@@ -421,29 +421,60 @@ def sweep(experiment, seeds, vary: dict[str, list[str]] | None = None, sets=(), 
             except _Stopped as stop:
                 interrupted = stop
                 simulated = stop.simulated
-        rows, stats = _write(out, points, specs, vary, pairs, headline, stats=True, resamples=resamples)
+        rows, stats, reused = _write(out, points, specs, vary, pairs, headline, stats=True, resamples=resamples)
         figs: list[Path] = []
         if figures and interrupted is None and task.sweep_figures:
-            figs = task.sweep_figures(out, points, rows, stats, headline)
+            info = store.read_json(out / "sweep.json")
+            drawn = [out / f for f in info.get("figures", [])]
+            if reused and drawn and all(f.exists() for f in drawn):
+                figs = drawn                     # drawn from these very runs already
+            else:
+                figs = task.sweep_figures(out, points, rows, stats, headline)
+                info["figures"] = [str(f.relative_to(out)) for f in figs]
+                store.write_json(out / "sweep.json", info)
     result = SweepResult(out, points, rows, stats, simulated, figs, headline, pairs, dashboard)
     if interrupted is not None:
         raise SweepInterrupted(result, interrupted.signum)
     return result
 
 
+def _digest(specs, rows, vary, pairs, headline, resamples: int) -> str:
+    """What the statistics and figures are made of: every run's folder, config hash,
+    status and summary file (size and time), and the sweep's own settings."""
+    import hashlib
+    import json
+
+    parts = []
+    for spec, row in zip(specs, rows):
+        f = Path(spec.folder) / "summary.json"
+        st = f.stat() if f.exists() else None
+        parts.append([spec.folder, spec.config_hash, row.status, st.st_size if st else 0, st.st_mtime_ns if st else 0])
+    text = json.dumps([parts, vary, [list(p) for p in pairs], headline, resamples, BOOTSTRAP_SEED], sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
 def _write(out: Path, points, specs, vary, pairs, headline, *, stats: bool, resamples: int):
+    """``results.csv`` always; with ``stats``, ``sweep.json`` too, unless the one there was
+    made from exactly these runs (then its statistics are reused)."""
     rows = [read_row(s) for s in specs]
     write_results_csv(out / "results.csv", rows, list(vary), out)
-    st = []
-    if stats:
-        st = statistics(points, rows, pairs, headline, resamples=resamples)
-        store.write_json(out / "sweep.json", {
-            "experiment": str(specs[0].experiment), "seeds": sorted({s.seed for s in specs}),
-            "vary": vary, "set": list(specs[0].overrides[:len(specs[0].overrides) - len(vary)]),
-            "runs": len(specs), "runs_complete": sum(r.status == "complete" for r in rows),
-            "bootstrap": {"resamples": resamples, "level": 0.95, "seed": BOOTSTRAP_SEED, "statistic": "median"},
-            "headline": headline, "pairs": [f"{a}-{b}" for a, b in pairs], "points": st})
-    return rows, st
+    if not stats:
+        return rows, [], False
+    digest = _digest(specs, rows, vary, pairs, headline, resamples)
+    try:
+        old = store.read_json(out / "sweep.json")
+        if old.get("inputs_digest") == digest:
+            return rows, old["points"], True
+    except (store.RunError, KeyError, AttributeError):
+        pass
+    st = statistics(points, rows, pairs, headline, resamples=resamples)
+    store.write_json(out / "sweep.json", {
+        "experiment": str(specs[0].experiment), "seeds": sorted({s.seed for s in specs}),
+        "vary": vary, "set": list(specs[0].overrides[:len(specs[0].overrides) - len(vary)]),
+        "runs": len(specs), "runs_complete": sum(r.status == "complete" for r in rows),
+        "bootstrap": {"resamples": resamples, "level": 0.95, "seed": BOOTSTRAP_SEED, "statistic": "median"},
+        "headline": headline, "pairs": [f"{a}-{b}" for a, b in pairs], "inputs_digest": digest, "points": st})
+    return rows, st, False
 
 
 class _Stopped(Exception):

@@ -19,7 +19,7 @@ from snn_rat.experiment import run_experiment  # noqa: E402
 def check(result, min_spikes=10):
     m = result["motion"]
     assert m["brian2_spikes"] >= min_spikes
-    assert abs(m["snntorch_spikes"] - m["brian2_spikes"]) <= 0.05 * m["brian2_spikes"], m
+    assert abs(m["replay_spikes"] - m["brian2_spikes"]) <= 0.05 * m["brian2_spikes"], m
     assert m["matched_within_tol"] >= 0.9 and m["tol_s"] == 0.002, m
 
 
@@ -43,4 +43,4 @@ def test_vibration_driven_motion_replays_too(tmp_path):
     check(result, min_spikes=30)
     for name in ("place_0", "place_1", "place_2"):
         p = result[name]
-        assert abs(p["snntorch_spikes"] - p["brian2_spikes"]) <= 0.05 * max(p["brian2_spikes"], 20)
+        assert abs(p["replay_spikes"] - p["brian2_spikes"]) <= 0.05 * max(p["brian2_spikes"], 20)
