@@ -43,6 +43,8 @@ def cmd_export_nir(args) -> int:
     from .model.quantize import MAX_BITS, MIN_BITS
     from .results.store import load_run
 
+    if args.layout is None:
+        args.layout = "single" if args.inputs == "spikes" else "populations"
     if args.weight_bits is not None and not MIN_BITS <= args.weight_bits <= MAX_BITS:
         raise ValueError(f"--weight-bits must be from {MIN_BITS} to {MAX_BITS} (got {args.weight_bits})")
     if args.run:
@@ -54,16 +56,19 @@ def cmd_export_nir(args) -> int:
     if out.exists() and not args.force:
         print(f"snn-rat export: {out} exists; use --force to replace it", file=sys.stderr)
         return 2
-    graph = to_nir(spec, weights, inputs=args.inputs, weight_bits=args.weight_bits, source=source)
+    graph = to_nir(spec, weights, inputs=args.inputs, layout=args.layout, weight_bits=args.weight_bits, source=source)
     write(out, graph)
     meta = decode_metadata(graph.metadata)
-    print(f"wrote {out}: {len(graph.nodes)} nodes, {len(graph.edges)} edges, dt {meta['dt_s'] * 1e3:g} ms"
+    print(f"wrote {out}: {meta['layout']} layout, {len(graph.nodes)} nodes, {len(graph.edges)} edges, "
+          f"dt {meta['dt_s'] * 1e3:g} ms"
           + (f", {args.weight_bits}-bit weights" if args.weight_bits else ""))
     for rule in meta.get("plasticity", []):
         node = rule["node"]
-        w = float(graph.nodes[node].weight.ravel()[0])
+        weight = graph.nodes[node].weight
+        w = float(weight[rule["row"], rule["col"]] if "row" in rule else weight.ravel()[0])
         tau = spec.neurons[spec.index(rule["post"])].lif(spec.lif).tau_m_s
-        print(f"  {node}: W = {w:.6g} s (jump {w / tau:.4f})  [{source.get('at', 'file')}]")
+        at = f"[{rule['row']}, {rule['col']}]" if "row" in rule else ""
+        print(f"  {rule['pre']}->{rule['post']}: {node}{at} W = {w:.6g} s (jump {w / tau:.4f})  [{source.get('at', 'file')}]")
     return 0
 
 
@@ -175,6 +180,9 @@ def build_parser() -> argparse.ArgumentParser:
     en.add_argument("--weight-bits", type=int, help="quantise weights to N-bit mantissas with a shared exponent")
     en.add_argument("--inputs", choices=("spikes", "drives"), default="spikes",
                     help="sensor neurons as spike inputs (default) or as LIF nodes fed by their drives")
+    en.add_argument("--layout", choices=("single", "populations"), default=None,
+                    help="single (default with --inputs spikes): one Input node of every sensor channel and one "
+                         "Output, as importers and chip toolchains take it; populations: a node per population")
     en.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a circuit key")
     en.add_argument("-o", "--output", required=True, help="the .nir file to write")
     en.add_argument("--force", action="store_true", help="replace an existing file")

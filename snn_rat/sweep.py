@@ -159,6 +159,9 @@ def plan(experiment, seeds, vary: dict[str, list[str]], sets=(), out: str | Path
     from .experiment import check_seed, config_hash, load_experiment
 
     points = grid(vary)
+    # absolute paths: a worker on another machine or in another folder finds the same files
+    ref = str(Path(experiment).resolve()) if Path(experiment).is_file() else str(experiment)
+    out = Path(out).resolve()
     labels = [p.label for p in points]
     if len(set(labels)) != len(labels):
         raise SweepError(f"two grid points would share a folder name ({labels})")
@@ -169,7 +172,7 @@ def plan(experiment, seeds, vary: dict[str, list[str]], sets=(), out: str | Path
         for seed in seeds:
             check_seed(seed)
             folder = Path(out) / "runs" / p.label / f"seed-{seed}"
-            specs.append(RunSpec(str(experiment), p.index, p.label, int(seed), overrides, str(folder),
+            specs.append(RunSpec(ref, p.index, p.label, int(seed), overrides, str(folder),
                                  config_hash(cfg, files, seed), figures))
     return points, specs
 
@@ -273,7 +276,7 @@ def write_results_csv(path: Path, rows: list[Row], vary_keys: list[str], out: Pa
     for r in sorted(rows, key=lambda r: (r.spec.point, r.spec.seed)):
         values = dict(zip(vary_keys, _point_values(r.spec, vary_keys)))
         w.writerow([r.spec.point, r.spec.label, *values.values(), r.spec.seed, r.status,
-                    os.path.relpath(r.spec.folder, out), *[_cell(r.values.get(c)) for c in cols]])
+                    os.path.relpath(r.spec.folder, Path(out).resolve()), *[_cell(r.values.get(c)) for c in cols]])
     text = buf.getvalue()
     store._atomic_write(path, lambda fh: fh.write(text.encode("utf-8")))
 

@@ -69,3 +69,14 @@ def pose(x, y, yaw_deg):
     from snn_rat.worlds.observation import Pose
 
     return Pose(x, y, math.radians(yaw_deg))
+
+
+@pytest.fixture(scope="session")
+def trained_test_phase(tmp_path_factory):
+    """Seed 0 of the default experiment with 120 s of training and a 60 s test phase: the
+    recording the NIR replays and importers are measured on."""
+    from snn_rat.experiment import run_experiment
+
+    return run_experiment("associative_learning", out=tmp_path_factory.mktemp("trained") / "run", seed=0,
+                          figures=False, overrides=("phases.training.duration_s=120", "phases.test.duration_s=60",
+                                                    "phases.control.duration_s=5"))

@@ -19,9 +19,10 @@ def node_arrays(node):
     return {k: v for k, v in node.to_dict().items() if isinstance(v, np.ndarray)}
 
 
-@pytest.mark.parametrize("inputs", ["spikes", "drives"])
-def test_round_trip_keeps_every_array_and_metadata_entry(tmp_path, inputs):
-    g = to_nir(SPEC, inputs=inputs, weight_bits=None)
+@pytest.mark.parametrize("inputs, layout", [("spikes", "single"), ("spikes", "populations"),
+                                           ("drives", "populations")])
+def test_round_trip_keeps_every_array_and_metadata_entry(tmp_path, inputs, layout):
+    g = to_nir(SPEC, inputs=inputs, layout=layout, weight_bits=None)
     path = write(tmp_path / "c.nir", g)
     back = read(path)
     assert set(back.nodes) == set(g.nodes)
@@ -42,7 +43,7 @@ def test_round_trip_keeps_every_array_and_metadata_entry(tmp_path, inputs):
 
 
 def test_graph_shapes_names_and_conventions():
-    g = to_nir(SPEC)
+    g = to_nir(SPEC, layout="populations")
     meta = decode_metadata(g.metadata)
     assert meta["dt_s"] == 0.001 and meta["inputs"] == "spikes"
     assert meta["populations"]["motion"] == ["motion"] and meta["populations"]["grid"][0] == "grid_0"
@@ -58,9 +59,50 @@ def test_graph_shapes_names_and_conventions():
     assert oja["pre"] == "color" and oja["post"] == "motion" and oja["node"] == "color_to_motion"
     assert oja["sum_of_products"] == "dw = eta*y0*x1 - eta*y0*y1*w"
     assert oja["tau_pre_s"] == 0.5 and oja["eta"] == pytest.approx(3e-4)
+
     assert "Loihi2FLearningRule" in oja["lava_loihi2"] and "x1_tau=500" in oja["lava_loihi2"]
     assert meta["refractory_s"]["motion"] == 0.002
     assert "Dirac" in meta["convention"]["spike"]
+
+def test_single_layout_has_one_input_and_one_output_with_the_same_weights():
+    g, pops = to_nir(SPEC), to_nir(SPEC, layout="populations")
+    kinds = sorted(type(n).__name__ for n in g.nodes.values())
+    assert kinds == ["Input", "LIF", "Linear", "Output"]
+    assert g.edges[-1] == ("neurons", "neurons_output")     # last: Norse returns the last node it runs
+    meta = decode_metadata(g.metadata)
+    assert meta["layout"] == "single"
+    sensors, neurons = meta["channels"]["sensors"], meta["channels"]["neurons"]
+    assert sensors == [f"grid_{i}" for i in range(10)] + ["vibration", "color"]
+    assert neurons == ["place_0", "place_1", "place_2", "motion"]
+    W = g.nodes["sensors_to_neurons"].weight
+    assert W.shape == (4, 12)
+    # every entry is the populations layout's, in its place
+    assert np.array_equal(W[:3, :10], pops.nodes["grid_to_place"].weight)
+    assert W[3, 10] == pops.nodes["vibration_to_motion"].weight[0, 0]
+    assert W[3, 11] == pops.nodes["color_to_motion"].weight[0, 0]
+    assert np.count_nonzero(W) == np.count_nonzero(pops.nodes["grid_to_place"].weight) + 2
+    assert np.allclose(g.nodes["neurons"].tau, [0.1, 0.1, 0.1, 0.02])
+    (oja,) = meta["plasticity"]
+    assert (oja["node"], oja["row"], oja["col"]) == ("sensors_to_neurons", 3, 11)
+    with pytest.raises(ValueError, match="populations"):
+        to_nir(SPEC, inputs="drives", layout="single")
+    with pytest.raises(ValueError, match="layout"):
+        to_nir(SPEC, layout="stacked")
+
+
+def test_single_layout_loops_synapses_between_neurons_through_three_nodes():
+    from snn_rat.core.config import apply_overrides, build, load_toml
+    from snn_rat.core.resources import resolve
+    from snn_rat.model.circuit import CircuitSpec
+
+    raw = load_toml(resolve("associative", "circuits"))
+    raw["synapses"].append({"pre": "place_0", "post": "motion", "weight": 0.4})
+    spec = build(CircuitSpec, apply_overrides(raw, [], "", "test"), "test")
+    g = to_nir(spec)
+    assert ("neurons", "neurons_to_neurons") in g.edges and ("neurons_hop", "neurons") in g.edges
+    assert np.array_equal(g.nodes["neurons_hop"].weight, np.eye(4))
+    assert g.nodes["neurons_to_neurons"].weight[3, 0] == pytest.approx(0.4 * 0.02)
+    assert g.edges[-1] == ("neurons", "neurons_output")
 
 
 def test_quantisation_uses_few_bits_and_a_shared_exponent():
@@ -96,11 +138,12 @@ def test_export_from_a_trained_run_carries_the_learned_weight(trained_run, tmp_p
     out = tmp_path / "trained.nir"
     assert main(["export", "nir", "--run", str(trained_run.path), "-o", str(out)]) == 0
     g = read(out)
-    tau = float(g.nodes["motion"].tau[0])
-    assert g.nodes["color_to_motion"].weight[0, 0] == pytest.approx(learned * tau)
+    tau = float(g.nodes["neurons"].tau[3])
+    assert g.nodes["sensors_to_neurons"].weight[3, 11] == pytest.approx(learned * tau)
     assert decode_metadata(g.metadata)["source"]["at"] == "end"
     start = tmp_path / "start.nir"
-    assert main(["export", "nir", "--run", str(trained_run.path), "--at", "start", "-o", str(start)]) == 0
+    assert main(["export", "nir", "--run", str(trained_run.path), "--at", "start", "--layout", "populations",
+                 "-o", str(start)]) == 0
     assert read(start).nodes["color_to_motion"].weight[0, 0] == pytest.approx(w0 * tau)
     # a time inside training gives the weight of that moment
     spec, w_mid, _ = run_snapshot(trained_run, "1.0")
@@ -109,7 +152,7 @@ def test_export_from_a_trained_run_carries_the_learned_weight(trained_run, tmp_p
 
 def test_a_circuit_with_two_plastic_synapses_exports_a_rule_for_each():
     spec = load_circuit("two_colours")
-    g = to_nir(spec)
+    g = to_nir(spec, layout="populations")
     meta = decode_metadata(g.metadata)
     assert [r["node"] for r in meta["plasticity"]] == ["color_red_to_motion", "color_blue_to_motion"]
     for r in meta["plasticity"]:

@@ -23,10 +23,8 @@ def check(result, min_spikes=10):
     assert m["matched_within_tol"] >= 0.9 and m["tol_s"] == 0.002, m
 
 
-def test_trained_circuit_replays_a_60_s_test_phase(tmp_path):
-    run = run_experiment("associative_learning", out=tmp_path / "run", seed=0, figures=False,
-                         overrides=("phases.training.duration_s=120", "phases.test.duration_s=60",
-                                    "phases.control.duration_s=5"))
+def test_trained_circuit_replays_a_60_s_test_phase(trained_test_phase, tmp_path):
+    run = trained_test_phase
     spec, w, source = run_snapshot(run, "end")
     path = write(tmp_path / "trained.nir", to_nir(spec, w, source=source))
     result = replay_run_phase(read(path), record.load_run(run.path).phase("test"))

@@ -130,28 +130,44 @@ def compare(brian_times: np.ndarray, other_times: np.ndarray, tol_s: float = 0.0
         matched = float(np.mean(near <= tol_s + 1e-9))
     else:
         matched = 1.0 if a.size == b.size == 0 else 0.0
-    return {"brian2_spikes": int(a.size), "snntorch_spikes": int(b.size),
+    return {"brian2_spikes": int(a.size), "replay_spikes": int(b.size),
             "count_ratio": (b.size / a.size) if a.size else math.nan, "matched_within_tol": matched,
             "tol_s": tol_s}
 
 
-def replay_run_phase(graph, phase, populations: dict[str, list[str]] | None = None) -> dict:
-    """Replay one saved phase (a :class:`~snn_rat.results.store.PhaseView`) through
-    ``graph`` and compare every exported neuron's spikes with Brian2's (by name).  The
-    graph's weights must be those of the phase: a phase without plasticity, exported at
-    its weight."""
+def channels(graph) -> dict[str, list[str]]:
+    """The neuron names of each ``Input`` and ``LIF`` node, in channel order (metadata
+    ``channels``; files written before it name ``populations``)."""
     meta = graph.metadata
-    dt = float(meta["dt_s"])
-    pops = populations or json.loads(meta["populations"])
+    text = meta.get("channels", meta.get("populations"))
+    return json.loads(text.decode() if isinstance(text, bytes) else text)
+
+
+def sensor_rasters(graph, phase, dt: float) -> tuple[dict[str, np.ndarray], int]:
+    """The recorded spikes of a saved phase as the raster ``(n_steps, n)`` of each
+    ``Input`` node of ``graph``, and ``n_steps``."""
+    chans = channels(graph)
     trains = phase.spike_trains()
     t = phase.t
     duration = float(t[-1] + (t[1] - t[0])) if len(t) > 1 else 0.0
     n_steps = int(round(duration / dt))
     inputs = {k: raster_from_trains([trains[n] for n in members], dt, n_steps)
-              for k, members in pops.items() if k in graph.nodes and type(graph.nodes[k]).__name__ == "Input"}
+              for k, members in chans.items() if k in graph.nodes and type(graph.nodes[k]).__name__ == "Input"}
+    return inputs, n_steps
+
+
+def replay_run_phase(graph, phase) -> dict:
+    """Replay one saved phase (a :class:`~snn_rat.results.store.PhaseView`) through
+    ``graph`` and compare every exported neuron's spikes with Brian2's (by name).  The
+    graph's weights must be those of the phase: a phase without plasticity, exported at
+    its weight."""
+    dt = float(graph.metadata["dt_s"])
+    chans = channels(graph)
+    inputs, n_steps = sensor_rasters(graph, phase, dt)
+    trains = phase.spike_trains()
     out = replay(graph, inputs, n_steps)
-    res: dict = {"duration_s": duration}
-    for pop, raster in out.items():
-        for col, name in enumerate(pops[pop]):
+    res: dict = {"duration_s": n_steps * dt}
+    for node, raster in out.items():
+        for col, name in enumerate(chans[node]):
             res[name] = compare(trains[name], np.flatnonzero(raster[:, col]) * dt)
     return res

@@ -1,7 +1,22 @@
 """The circuit as a NIR graph (the Neuromorphic Intermediate Representation), from a spec
 and a weight snapshot.  numpy and nir only; no brian2.
 
-Graph (``inputs="spikes"``, the default): the input neurons' spike trains (neurons no
+Two layouts of the same circuit:
+
+``layout="single"`` (the default): one ``Input`` node ``sensors`` carrying every input
+neuron's spikes (channel order in ``metadata["channels"]["sensors"]``), one ``Linear``
+``sensors_to_neurons`` of shape ``(n_neurons, n_sensors)`` holding every synapse from a
+sensor (zeros elsewhere; a plastic synapse is one entry, located by ``row`` and ``col`` in
+its ``metadata["plasticity"]`` entry), one ``LIF`` node ``neurons`` with every other
+neuron (per-neuron parameters), and one ``Output`` ``neurons_output``.  Synapses between
+those neurons, if any, form the loop ``neurons -> neurons_to_neurons -> neurons_hop
+(identity) -> neurons`` (three nodes: snnTorch 1.0.0 rewrites two-node loops wrongly).
+The edge into the ``Output`` comes last (Norse's executor returns the last node it
+visits).  Chip toolchains and the torch importers (snnTorch's ``import_from_nir``,
+Norse's ``from_nir``) take one input and one output node; ``docs/PORTING.md`` has what
+each importer does with this graph.
+
+``layout="populations"``: the input neurons' spike trains (neurons no
 synapse drives: ``grid``, ``vibration``, ``color``) enter as ``Input`` nodes, one per
 population; the other populations are ``LIF`` nodes (``place``, ``motion``); each
 population pair with synapses is one ``Linear`` node ``<pre>_to_<post>`` of shape
@@ -48,17 +63,29 @@ CONVENTION = {
 }
 
 
+LAYOUTS = ("single", "populations")
+
+
 def to_nir(spec: CircuitSpec, weights: np.ndarray | None = None, *, inputs: str = "spikes",
-           dt_s: float | None = None, weight_bits: int | None = None, source: dict | None = None) -> nir.NIRGraph:
+           layout: str = "single", dt_s: float | None = None, weight_bits: int | None = None,
+           source: dict | None = None) -> nir.NIRGraph:
     """Build the NIR graph of ``spec`` with ``weights`` (spec synapse order; the file's by
-    default), optionally quantised to ``weight_bits``."""
+    default), optionally quantised to ``weight_bits``, in ``layout`` (see the module)."""
     if inputs not in ("spikes", "drives"):
         raise ValueError(f"inputs must be 'spikes' or 'drives' (got {inputs!r})")
+    if layout not in LAYOUTS:
+        raise ValueError(f"layout must be one of {LAYOUTS} (got {layout!r})")
+    if layout == "single" and inputs != "spikes":
+        raise ValueError("layout 'single' takes the sensor neurons' spikes (inputs='spikes'); "
+                         "use layout='populations' for inputs='drives'")
     w = np.array([s.weight for s in spec.synapses], dtype=float) if weights is None else np.asarray(weights, float)
     if w.shape != (len(spec.synapses),):
         raise ValueError(f"weights must have one value per synapse ({len(spec.synapses)}), got {w.shape}")
     if weight_bits is not None:
         w = quantize_spec_weights(spec, w, weight_bits)
+    meta = metadata(spec, w, inputs=inputs, dt_s=dt_s or spec.dt_s, weight_bits=weight_bits, source=source)
+    if layout == "single":
+        return _single(spec, w, meta)
     pops = spec.populations()
     kind_of = {n.name: n.group for n in spec.neurons}
     pos = {name: pops[kind_of[name]].index(spec.index(name)) for name in spec.names}
@@ -99,7 +126,55 @@ def to_nir(spec: CircuitSpec, weights: np.ndarray | None = None, *, inputs: str 
         if kind in neuron_kinds:
             nodes[f"{kind}_output"] = nir.Output(output_type=np.array([len(pops[kind])]))
             edges.append((kind, f"{kind}_output"))
-    meta = metadata(spec, w, inputs=inputs, dt_s=dt_s or spec.dt_s, weight_bits=weight_bits, source=source)
+    meta["layout"] = "populations"
+    channels = {k: [spec.names[i] for i in idx] for k, idx in pops.items()}
+    channels.update({f"{k}_drive": channels[k] for k in pops if f"{k}_drive" in nodes})
+    meta["channels"] = json.dumps({k: v for k, v in channels.items() if k in nodes})
+    return nir.NIRGraph(nodes=nodes, edges=edges, metadata=meta)
+
+
+def _lif_node(spec: CircuitSpec, idx: list[int]) -> nir.LIF:
+    lif = [spec.neurons[i].lif(spec.lif) for i in idx]
+    return nir.LIF(tau=np.array([p.tau_m_s for p in lif]), r=np.ones(len(idx)),
+                   v_leak=np.array([p.v_rest for p in lif]), v_threshold=np.array([p.v_threshold for p in lif]),
+                   v_reset=np.array([p.v_reset for p in lif]))
+
+
+def _single(spec: CircuitSpec, w: np.ndarray, meta: dict) -> nir.NIRGraph:
+    """The single-input, single-output layout (see the module)."""
+    driven = spec.driven()
+    sensors = [i for i, n in enumerate(spec.names) if n not in driven]
+    neurons = [i for i, n in enumerate(spec.names) if n in driven]
+    if not sensors or not neurons:
+        raise ValueError(f"circuit {spec.name!r}: layout 'single' needs input neurons (no synapse onto them) "
+                         f"and driven neurons")
+    col = {spec.names[i]: j for j, i in enumerate(sensors)}
+    row = {spec.names[i]: j for j, i in enumerate(neurons)}
+    tau = {n.name: n.lif(spec.lif).tau_m_s for n in spec.neurons}
+    w_in = np.zeros((len(neurons), len(sensors)))
+    w_rec = np.zeros((len(neurons), len(neurons)))
+    for k, s in enumerate(spec.synapses):
+        m, j = (w_in, col[s.pre]) if s.pre in col else (w_rec, row[s.pre])
+        m[row[s.post], j] += w[k] * tau[s.post]  # r = 1: the jump w is W r / tau
+    nodes = {"sensors": nir.Input(input_type=np.array([len(sensors)])),
+             "sensors_to_neurons": nir.Linear(weight=w_in),
+             "neurons": _lif_node(spec, neurons),
+             "neurons_output": nir.Output(output_type=np.array([len(neurons)]))}
+    edges = [("sensors", "sensors_to_neurons"), ("sensors_to_neurons", "neurons")]
+    if np.any(w_rec):
+        nodes["neurons_to_neurons"] = nir.Linear(weight=w_rec)
+        nodes["neurons_hop"] = nir.Linear(weight=np.eye(len(neurons)))
+        edges += [("neurons", "neurons_to_neurons"), ("neurons_to_neurons", "neurons_hop"), ("neurons_hop", "neurons")]
+    edges.append(("neurons", "neurons_output"))
+    meta["layout"] = "single"
+    meta["channels"] = json.dumps({"sensors": [spec.names[i] for i in sensors],
+                                   "neurons": [spec.names[i] for i in neurons]})
+    if spec.plastic:
+        rules = json.loads(meta["plasticity"])
+        for r in rules:
+            r.update(node="sensors_to_neurons" if r["pre"] in col else "neurons_to_neurons",
+                     row=row[r["post"]], col=col[r["pre"]] if r["pre"] in col else row[r["pre"]])
+        meta["plasticity"] = json.dumps(rules)
     return nir.NIRGraph(nodes=nodes, edges=edges, metadata=meta)
 
 
