@@ -76,12 +76,20 @@ def _canonical(obj):
     return obj
 
 
+# keys that choose how a run executes, not what it computes: the world in its own process
+# or in the run's gives the same run bit for bit (tests/test_closed_loop.py)
+EXECUTION_KEYS = ("parallel",)
+
+
 def config_hash(cfg, files, seed: int) -> str:
-    """SHA-256 (hex) of what decides a run's result: the resolved experiment, the resolved
-    files it names (arena, robot, circuit, bindings, after every override) and the seed.
-    ``run.json`` keeps it, so a sweep can tell a finished run of the same config from one
-    of another."""
-    data = {"experiment": _canonical(cfg), "files": _canonical(files), "seed": int(seed)}
+    """SHA-256 (hex) of what decides a run's result: the resolved experiment (less
+    :data:`EXECUTION_KEYS`), the resolved files it names (arena, robot, circuit,
+    bindings, after every override) and the seed.  ``run.json`` keeps it, so a sweep can
+    tell a finished run of the same config from one of another."""
+    exp = _canonical(cfg)
+    if isinstance(exp, dict):
+        exp = {k: v for k, v in exp.items() if k not in EXECUTION_KEYS}
+    data = {"experiment": exp, "files": _canonical(files), "seed": int(seed)}
     text = json.dumps(data, sort_keys=True, allow_nan=True, default=str)
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 

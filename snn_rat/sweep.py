@@ -17,7 +17,11 @@ A point is named by its values (``eta=0.001``), or ``base`` when nothing is vari
 Execution is on ``dask.distributed``: a ``LocalCluster`` of ``workers`` processes with one
 thread each (default: the machine's cores), or the cluster at ``scheduler``.  A run is one
 task; each worker runs it in its own process (Brian2 and pybullet keep global state, so a
-worker never runs two at once).  Brian2 compiles its code into a shared cache directory
+worker never runs two at once), with the world in that process too (``parallel = false``
+unless ``--set parallel=true``): the sweep's parallelism is across runs, and a world
+process per run only competes with the other workers for the cores (on 2 cores, 2
+workers with a world process each ran slower than 1).  The results are the same bit for
+bit either way, and ``parallel`` is not part of the config hash.  Brian2 compiles its code into a shared cache directory
 under a file lock (``brian2.utils.filelock``), so workers starting from a cold cache
 compile each module once and the others wait for it.
 
@@ -75,7 +79,7 @@ def parse_seeds(text: str, flag: str = "--seeds") -> list[int]:
             continue
         m = re.fullmatch(r"(\d+)\s*-\s*(\d+)|(\d+)", part)
         if not m:
-            raise ConfigError(flag, "seeds", f"must be seeds >= 0 like 0-4 or 0,2,5 (got {text!r})")
+            raise ConfigError(flag, "seeds", f"must list seeds >= 0, like 0-4 or 0,2,5 (got {text!r})")
         if m.group(3) is not None:
             out.append(int(m.group(3)))
         else:
@@ -104,6 +108,10 @@ def parse_vary(items) -> dict[str, list[str]]:
             raise ConfigError("--vary", key, f"repeats a value ({values})")
         out[key] = vals
     return out
+
+
+def _key(item: str) -> str:
+    return str(item).split("=", 1)[0].strip()
 
 
 def _short(key: str) -> str:
@@ -158,6 +166,12 @@ def plan(experiment, seeds, vary: dict[str, list[str]], sets=(), out: str | Path
     loaded (a bad key or value fails here, naming it) and hashed per seed."""
     from .experiment import check_seed, config_hash, load_experiment
 
+    sets = tuple(sets)
+    base = load_experiment(experiment, sets)[0]
+    if hasattr(base, "parallel") and not any(_key(o) == "parallel" for o in sets):
+        # the sweep's parallelism is across runs: a world process per run would only
+        # compete with the other workers for the cores (same results bit for bit)
+        sets = sets + ("parallel=false",)
     points = grid(vary)
     # absolute paths: a worker on another machine or in another folder finds the same files
     ref = str(Path(experiment).resolve()) if Path(experiment).is_file() else str(experiment)
