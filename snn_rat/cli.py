@@ -156,7 +156,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     sw = sub.add_parser("sweep", aliases=["seeds"],
                         help="run an experiment over seeds and a grid of values, on Dask; statistics and figures")
-    sw.add_argument("experiment", nargs="?", default=DEFAULT_EXPERIMENT)
+    sw.add_argument("experiment", nargs="?", default=DEFAULT_EXPERIMENT,
+                    help=f"experiment file, or a name in experiments/ (default: {DEFAULT_EXPERIMENT})")
     sw.add_argument("--seeds", default="0-4", help="e.g. 0-19 or 0,2,5 (default 0-4)")
     sw.add_argument("--vary", action="append", metavar="KEY=V1,V2,...",
                     help="a key to vary over these values, e.g. circuit.plastic[0].eta=1e-4,3e-4 (repeatable: "
