@@ -150,18 +150,25 @@ def nearest_centre_distance(p, cell: GridCell) -> np.ndarray:
     """
     g = to_grid_frame(p, cell)
     f = g - np.floor(g)
-    f1, f2 = f[..., 0], f[..., 1]
+    return cell.spacing_m * np.sqrt(_nearest_corner_q(f[..., 0], f[..., 1]))
+
+
+def _nearest_corner_q(f1, f2) -> np.ndarray:
+    """``min over corners v of v1^2 + v2^2 - v1 v2`` for fractional grid-frame
+    coordinates ``(f1, f2)`` (the squared distance to the nearest centre in spacings^2),
+    floored at 0."""
     best = None
     for k1 in (0.0, 1.0):
         for k2 in (0.0, 1.0):
             v1, v2 = f1 - k1, f2 - k2
             q = v1 * v1 + v2 * v2 - v1 * v2
             best = q if best is None else np.minimum(best, q)
-    return cell.spacing_m * np.sqrt(np.maximum(best, 0.0))
+    return np.maximum(best, 0.0)
 
 
 def rate_profile(u, kappa: float, zeta: float, r_max: float = 1.0) -> np.ndarray:
-    """The bounded eq. 3 as a function of ``u = d / L`` (spacings)."""
+    """The bounded eq. 3 as a function of ``u = d / L`` (spacings); the parameters may be
+    arrays, one value per cell."""
     def a(x):
         return -np.arctan(kappa * (x - zeta))
     return r_max * (a(np.asarray(u, dtype=float)) - a(U_CENTRE)) / (a(0.0) - a(U_CENTRE))
@@ -218,17 +225,5 @@ class GridPopulation:
         x, y = float(p[0]), float(p[1])
         g1 = self._s * (self._c * x + self._sn * y) - self._ph[:, 0]
         g2 = self._s * (self._c60 * x + self._s60 * y) - self._ph[:, 1]
-        f1, f2 = g1 - np.floor(g1), g2 - np.floor(g2)
-        best = None
-        for k1 in (0.0, 1.0):
-            for k2 in (0.0, 1.0):
-                v1, v2 = f1 - k1, f2 - k2
-                q = v1 * v1 + v2 * v2 - v1 * v2
-                best = q if best is None else np.minimum(best, q)
-        u = (self._L * np.sqrt(np.maximum(best, 0.0))) / self._L
-
-        def a(v):
-            return -np.arctan(self._kappa * (v - self._zeta))
-
-        r = self._rmax * (a(u) - a(U_CENTRE)) / (a(0.0) - a(U_CENTRE))
-        return np.clip(r, 0.0, self._rmax)
+        u = (self._L * np.sqrt(_nearest_corner_q(g1 - np.floor(g1), g2 - np.floor(g2)))) / self._L
+        return np.clip(rate_profile(u, self._kappa, self._zeta, self._rmax), 0.0, self._rmax)

@@ -24,6 +24,7 @@ import numpy as np
 from ..analysis.behaviour import distance_to_arc, onsets, zone_entries
 from ..analysis.localisation import error_summary, pose_errors
 from ..control.behaviour import BehaviourSpec
+from ..model.quantize import MAX_BITS, MIN_BITS
 from ..perception.localisation import MODES as LOCALISATION_MODES
 from ..perception.localisation import LocaliserSpec
 from ..core import seeding
@@ -58,8 +59,8 @@ class PhaseSpec:
     def validate(self, check) -> None:
         check.positive(self, "duration_s")
         check.that(self.start in STARTS, "start", f"must be one of {STARTS} (got {self.start!r})")
-        check.that(self.weight_bits == 0 or 2 <= self.weight_bits <= 16, "weight_bits",
-                   f"must be 0 (float) or 2-16 (got {self.weight_bits})")
+        check.that(self.weight_bits == 0 or MIN_BITS <= self.weight_bits <= MAX_BITS, "weight_bits",
+                   f"must be 0 (float) or {MIN_BITS}-{MAX_BITS} (got {self.weight_bits})")
         check.that(self.weight in ("initial", "learned"), "weight",
                    f"must be 'initial' or 'learned' (got {self.weight!r})")
 
