@@ -161,9 +161,10 @@ class RunSpec:
 
 
 def plan(experiment, seeds, vary: dict[str, list[str]], sets=(), out: str | Path = ".",
-         figures: bool = False) -> tuple[list[Point], list[RunSpec]]:
+         figures: bool = False) -> tuple[list[Point], list[RunSpec], object, dict]:
     """Every run of the sweep, checked before anything runs: each grid point's config is
-    loaded (a bad key or value fails here, naming it) and hashed per seed."""
+    loaded (a bad key or value fails here, naming it) and hashed per seed.  Returns the
+    points, the runs, the experiment's task and the first point's resolved config."""
     from .experiment import check_seed, config_hash, load_experiment
 
     sets = tuple(sets)
@@ -179,16 +180,17 @@ def plan(experiment, seeds, vary: dict[str, list[str]], sets=(), out: str | Path
     labels = [p.label for p in points]
     if len(set(labels)) != len(labels):
         raise SweepError(f"two grid points would share a folder name ({labels})")
-    specs = []
+    specs, first = [], None
     for p in points:
         overrides = tuple(sets) + p.overrides
         cfg, path, task, files = load_experiment(experiment, overrides, resolved=True)
+        first = first or to_dict(cfg)
         for seed in seeds:
             check_seed(seed)
             folder = Path(out) / "runs" / p.label / f"seed-{seed}"
             specs.append(RunSpec(ref, p.index, p.label, int(seed), overrides, str(folder),
                                  config_hash(cfg, files, seed), figures))
-    return points, specs
+    return points, specs, task, first
 
 
 # ----------------------------------------------------------------------- one run
@@ -408,15 +410,12 @@ def sweep(experiment, seeds, vary: dict[str, list[str]] | None = None, sets=(), 
     run).  Raises :class:`SweepInterrupted` on Ctrl-C or SIGTERM after writing the results
     of every run finished so far.
     """
-    from .experiment import load_experiment
-
     log = log or (lambda line: None)
     out = Path(out)
     vary = dict(vary or {})
-    points, specs = plan(experiment, seeds, vary, sets, out, run_figures)   # fails before any folder
-    cfg, _, task = load_experiment(experiment, tuple(sets) + points[0].overrides)
-    pairs = task.pairs(to_dict(cfg)) if task.pairs else []
-    headline = task.headline(to_dict(cfg)) if task.headline else []
+    points, specs, task, config = plan(experiment, seeds, vary, sets, out, run_figures)  # fails before any folder
+    pairs = task.pairs(config) if task.pairs else []
+    headline = task.headline(config) if task.headline else []
     prepare_folder(out)
     with _Lock(out):
         states = {s.folder: folder_state(s) for s in specs}
@@ -430,15 +429,23 @@ def sweep(experiment, seeds, vary: dict[str, list[str]] | None = None, sets=(), 
         dashboard = None
         interrupted = None
         simulated = 0
+        rows = {s.folder: read_row(s) for s in specs}
+
+        def checkpoint(spec: RunSpec) -> None:   # a run finished: its row, then results.csv
+            rows[spec.folder] = read_row(spec)
+            write_results_csv(out / "results.csv", list(rows.values()), list(vary), out)
+
         if todo:
             try:
-                simulated, dashboard = _execute(todo, workers, scheduler, log,
-                                                lambda: _write(out, points, specs, vary, pairs, headline,
-                                                               stats=False, resamples=resamples))
+                simulated, dashboard = _execute(todo, workers, scheduler, log, checkpoint)
             except _Stopped as stop:
                 interrupted = stop
                 simulated = stop.simulated
-        rows, stats, reused = _write(out, points, specs, vary, pairs, headline, stats=True, resamples=resamples)
+        for s in specs:   # a run may have finished after its last report (a stop, a lost worker)
+            if rows[s.folder].status != "complete":
+                rows[s.folder] = read_row(s)
+        rows, stats, reused = _write(out, points, specs, list(rows.values()), vary, pairs, headline,
+                                     resamples=resamples)
         figs: list[Path] = []
         if figures and interrupted is None and task.sweep_figures:
             info = store.read_json(out / "sweep.json")
@@ -470,13 +477,10 @@ def _digest(specs, rows, vary, pairs, headline, resamples: int) -> str:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
-def _write(out: Path, points, specs, vary, pairs, headline, *, stats: bool, resamples: int):
-    """``results.csv`` always; with ``stats``, ``sweep.json`` too, unless the one there was
-    made from exactly these runs (then its statistics are reused)."""
-    rows = [read_row(s) for s in specs]
+def _write(out: Path, points, specs, rows: list[Row], vary, pairs, headline, *, resamples: int):
+    """``results.csv`` and ``sweep.json``, unless the ``sweep.json`` there was made from
+    exactly these runs (then its statistics are reused)."""
     write_results_csv(out / "results.csv", rows, list(vary), out)
-    if not stats:
-        return rows, [], False
     digest = _digest(specs, rows, vary, pairs, headline, resamples)
     try:
         old = store.read_json(out / "sweep.json")
@@ -541,7 +545,7 @@ def default_workers() -> int:
 
 
 def _execute(todo: list[RunSpec], workers: int | None, scheduler: str | None, log, checkpoint) -> tuple[int, str | None]:
-    """Run ``todo`` on Dask; ``checkpoint()`` after every finished run.  Returns (runs
+    """Run ``todo`` on Dask; ``checkpoint(spec)`` after every finished run.  Returns (runs
     simulated, dashboard address)."""
     import logging
     import signal
@@ -590,7 +594,7 @@ def _execute(todo: list[RunSpec], workers: int | None, scheduler: str | None, lo
                     simulated += int(res["simulated"])
                     log(f"[{done}/{len(todo)}] {spec.label} seed {spec.seed}: {res['status']}"
                         + (f" ({res['wall_s']:.0f} s)" if res["wall_s"] else ""))
-                    checkpoint()
+                    checkpoint(spec)
         except KeyboardInterrupt:
             raise _Stopped(stop.signum or signal.SIGINT, simulated) from None
         finally:
