@@ -11,7 +11,9 @@ full state (membranes, traces, weights) as arrays.  ``run`` returns the phase's 
 (the loop's stop at the end of a tick); a ``run`` that ends early for any other reason
 raises :class:`KeyboardInterrupt`, so a cut phase is never taken for a whole one.
 
-Backends: ``brian2`` (:mod:`snn_rat.backends.brian2`, the only module importing brian2).
+Backends: ``brian2`` (:mod:`snn_rat.backends.brian2`, the only module importing brian2);
+``fixed_point`` (:mod:`snn_rat.backends.fixed_point`: the circuit of a NIR file in a
+neuromorphic chip's integer arithmetic, learning included).
 """
 
 from __future__ import annotations
@@ -22,7 +24,8 @@ from typing import Callable, Protocol, runtime_checkable
 
 import numpy as np
 
-BACKENDS = {"brian2": "snn_rat.backends.brian2:Brian2Backend"}
+BACKENDS = {"brian2": "snn_rat.backends.brian2:Brian2Backend",
+            "fixed_point": "snn_rat.backends.fixed_point:FixedPointBackend"}
 
 
 @dataclass

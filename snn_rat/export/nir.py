@@ -51,6 +51,7 @@ import nir
 import numpy as np
 
 from ..model.circuit import CircuitSpec
+from ..model.nir_meta import decode_metadata
 from ..model.quantize import quantize_spec_weights
 
 CONVENTION = {
@@ -64,6 +65,8 @@ CONVENTION = {
 
 
 LAYOUTS = ("single", "populations")
+__all__ = ["CONVENTION", "LAYOUTS", "decode_metadata", "input_populations", "metadata", "output_populations",
+           "read", "roundtrip", "run_snapshot", "to_nir", "write"]
 
 
 def to_nir(spec: CircuitSpec, weights: np.ndarray | None = None, *, inputs: str = "spikes",
@@ -211,6 +214,8 @@ def metadata(spec: CircuitSpec, weights: np.ndarray, *, inputs: str, dt_s: float
         "convention": json.dumps(CONVENTION),
         "weights_jump": np.asarray(weights, dtype=float),
         "synapses": json.dumps([[s.pre, s.post] for s in spec.synapses]),
+        "neurons": json.dumps(list(spec.names)),
+        "delays_s": np.array([s.delay_s for s in spec.synapses], dtype=float),
         "weight_bits": int(weight_bits) if weight_bits is not None else 0,
         "source": json.dumps(source or {}),
     }
@@ -258,21 +263,17 @@ def read(path: str | Path) -> nir.NIRGraph:
     return nir.read(str(path))
 
 
-def decode_metadata(meta: dict) -> dict:
-    """Metadata as written: JSON strings parsed, bytes decoded."""
-    out = {}
-    for k, v in meta.items():
-        if isinstance(v, bytes):
-            v = v.decode("utf-8")
-        if isinstance(v, np.ndarray) and v.dtype.kind in "SO" and v.shape == ():
-            v = v.item().decode("utf-8") if isinstance(v.item(), bytes) else v.item()
-        if isinstance(v, str) and v[:1] in "[{":
-            try:
-                v = json.loads(v)
-            except json.JSONDecodeError:
-                pass
-        out[k] = v
-    return out
+def roundtrip(spec: CircuitSpec, path: str | Path | None = None, weights: np.ndarray | None = None) -> nir.NIRGraph:
+    """The whole circuit as a NIR file (every neuron a ``LIF``: ``inputs = "drives"``),
+    written to ``path`` (a temporary file by default) and read back with ``nir.read``:
+    what a backend built from NIR (:mod:`snn_rat.backends.fixed_point`) runs."""
+    graph = to_nir(spec, weights, inputs="drives", layout="populations")
+    if path is not None:
+        return read(write(path, graph))
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        return read(write(Path(tmp) / f"{spec.name}.nir", graph))
 
 
 def run_snapshot(run, at: str = "end"):

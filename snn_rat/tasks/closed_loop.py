@@ -23,6 +23,8 @@ import numpy as np
 
 from ..analysis.behaviour import distance_to_arc, onsets, zone_entries
 from ..analysis.localisation import error_summary, pose_errors
+from ..backends import BACKENDS
+from ..backends.fixed_point import FixedPointFormat
 from ..control.behaviour import BehaviourSpec
 from ..model.quantize import MAX_BITS, MIN_BITS
 from ..perception.localisation import MODES as LOCALISATION_MODES
@@ -81,7 +83,8 @@ class ClosedLoopExperiment:
     robot: str = "rat_bot"
     circuit: str = "associative"
     bindings: str = "associative"      # experiments/bindings/<name>.toml: sensors -> neurons -> actuators
-    backend: str = "brian2"
+    circuit_backend: str = "brian2"    # the neural simulator: "brian2" (float) or "fixed_point" (chip integers, from NIR)
+    fixed_point: FixedPointFormat = field(default_factory=FixedPointFormat)  # its format, for "fixed_point"
     set: tuple[str, ...] = ()          # overrides of the arena, robot, circuit and bindings files
     dt_s: float | None = None          # neural time step; the circuit file's by default
     parallel: bool = True              # the world in its own process
@@ -96,6 +99,8 @@ class ClosedLoopExperiment:
         check.that(self.localisation in LOCALISATION_MODES, "localisation",
                    f"must be one of {LOCALISATION_MODES} (got {self.localisation!r})")
         check.that(self.seed >= 0, "seed", f"must be >= 0 (got {self.seed})")
+        check.that(self.circuit_backend in BACKENDS, "circuit_backend",
+                   f"must be one of {tuple(sorted(BACKENDS))} (got {self.circuit_backend!r})")
         check.that(len(self.phases) > 0, "phases", "must define at least one phase")
         if self.dt_s is not None:
             check.that(self.dt_s > 0, "dt_s", f"must be > 0 (got {self.dt_s})")
@@ -186,11 +191,25 @@ def check_memory(exp: ClosedLoopExperiment, files: Files, available: int | None 
                           f"available; shorten it")
 
 
-def make_loop(exp: ClosedLoopExperiment, seed: int = 0, overrides: tuple[str, ...] = (),
-              parallel: bool | None = None, files: Files | None = None):
-    """The closed loop of an experiment: its backend, world, encoder, perception and
-    controller.  Returns ``(loop, files)``."""
+def make_backend_for(exp: ClosedLoopExperiment, circuit, seed: int, tick_period_s: float, nir_path=None):
+    """The experiment's neural backend for ``circuit``: Brian2 from the spec, or the
+    ``fixed_point`` backend from the circuit's NIR file (written to ``nir_path``, a
+    temporary file by default, and read back), its rounding stream seeded by ``seed``."""
     from ..backends import make_backend
+
+    if exp.circuit_backend == "fixed_point":
+        from ..export.nir import roundtrip
+
+        return make_backend("fixed_point", circuit, dt_s=exp.dt_s, tick_period_s=tick_period_s,
+                            graph=roundtrip(circuit, nir_path), fmt=exp.fixed_point, seed=seed)
+    return make_backend(exp.circuit_backend, circuit, dt_s=exp.dt_s, tick_period_s=tick_period_s)
+
+
+def make_loop(exp: ClosedLoopExperiment, seed: int = 0, overrides: tuple[str, ...] = (),
+              parallel: bool | None = None, files: Files | None = None, nir_path=None):
+    """The closed loop of an experiment: its backend, world, encoder, perception and
+    controller.  Returns ``(loop, files)``.  ``nir_path``: where the ``fixed_point``
+    backend's NIR file goes (the run folder's ``circuit.nir``)."""
     from ..control.avoidance import AvoidanceController
     from ..interface.encoder import Encoder
     from ..loop import ClosedLoop
@@ -205,7 +224,7 @@ def make_loop(exp: ClosedLoopExperiment, seed: int = 0, overrides: tuple[str, ..
     world = make_world(f.arena, f.robot, f.urdf, parallel=exp.parallel if parallel is None else parallel,
                        gui=exp.gui)
     try:
-        backend = make_backend(exp.backend, circuit, dt_s=exp.dt_s, tick_period_s=T)
+        backend = make_backend_for(exp, circuit, seed, T, nir_path)
         controller = AvoidanceController(
             spec=exp.behaviour, cruise_m_s=f.robot.cruise_speed_m_s,
             wheel_separation_m=f.robot.wheel_separation_m,
@@ -303,7 +322,8 @@ def run(exp: ClosedLoopExperiment, seed: int, run_dir, progress=None, overrides:
     """
     from ..loop import Interrupted, PhaseFailed
 
-    loop, f = make_loop(exp, seed, overrides)
+    nir_path = run_dir / "circuit.nir" if exp.circuit_backend == "fixed_point" else None
+    loop, f = make_loop(exp, seed, overrides, nir_path=nir_path)
     records, events, learned = [], [], None
     try:
         cfg = store.read_json(run_dir / "config.json")
