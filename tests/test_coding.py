@@ -139,5 +139,5 @@ def test_the_encoder_computes_every_neuron_at_once_bit_for_bit_as_one_by_one():
         xy = rng.uniform(-1.3, 1.3, 2)
         r = enc.rates(xy, float(rng.uniform(0, 12)), {"red": float(rng.uniform(0, 1))})
         assert np.array_equal(r[enc.grid_idx], [float(grid_rate(xy, c)) for c in enc.grid_cells])
-        want = [float(drive_for_rate(r[k], enc.lif[k])) if r[k] > 0 else 0.0 for k in range(len(r))]
+        want = [float(drive_for_rate(r[k], enc.lif[k], spec.dt_s)) if r[k] > 0 else 0.0 for k in range(len(r))]
         assert np.array_equal(enc.drives(r), want)

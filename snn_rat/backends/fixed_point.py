@@ -17,7 +17,7 @@ room for 128 thresholds either way).  Each step, in Lava's order::
     v <- v + u                                             (refractory: held, inputs kept)
     spike if v > theta;  then v <- v_reset, refractory for round(t_ref / dt) - 1 steps
 
-with ``D = decay_bits`` (12 on Loihi), ``dv = round(2^D (1 - exp(-dt / tau_m)))``, ``u`` the
+with ``D = decay_bits`` (12 on Loihi), ``dv = floor(2^D (1 - exp(-dt / tau_m)))``, ``u`` the
 sum of the integer weights of the spikes emitted in the step before (one step per hop, as
 Brian2 delivers them), and the bias ``b = round((v_rest + I) S dv / 2^D)`` from the drive
 ``I`` (so the integer neuron settles where the float one does, ``v = v_rest + I``).
@@ -68,6 +68,7 @@ from ..model.nir_meta import decode_metadata
 from . import SpikeTrains
 
 ROUNDINGS = ("nearest", "stochastic")
+MEMBRANE_ROUNDINGS = ("truncate", "nearest")
 MAX_TAU_ERROR = 0.1  # a decay whose quantised time constant is further off than this is refused
 
 
@@ -84,7 +85,8 @@ class FixedPointFormat:
     coefficient_bits: int = 8
     rounding: str = "stochastic"
     trace_max_spikes: float = 64.0
-    membrane_headroom_bits: int = 4
+    membrane_headroom_bits: int = 2
+    membrane_rounding: str = "truncate"
 
     def validate(self, check) -> None:
         for key, lo, hi in (("weight_bits", 2, 16), ("trace_bits", 2, 16), ("membrane_bits", 12, 32),
@@ -93,6 +95,8 @@ class FixedPointFormat:
             check.that(isinstance(value, int) and not isinstance(value, bool) and lo <= value <= hi, key,
                        f"must be a whole number from {lo} to {hi} (got {value!r})")
         check.that(self.rounding in ROUNDINGS, "rounding", f"must be one of {ROUNDINGS} (got {self.rounding!r})")
+        check.that(self.membrane_rounding in MEMBRANE_ROUNDINGS, "membrane_rounding",
+                   f"must be one of {MEMBRANE_ROUNDINGS} (got {self.membrane_rounding!r})")
         check.positive(self, "trace_max_spikes")
         check.that(isinstance(self.membrane_headroom_bits, int) and
                    1 <= self.membrane_headroom_bits <= self.membrane_bits - 8, "membrane_headroom_bits",
@@ -189,11 +193,13 @@ def parse_nir(graph) -> NirCircuit:
 # --------------------------------------------------------------------------- integer helpers
 
 
-def decay_steps(tau_s: float, dt_s: float, bits: int, what: str) -> int:
-    """``dv = floor(2^bits (1 - exp(-dt / tau)))``; refuses a time constant the decay
+def decay_steps(tau_s: float, dt_s: float, bits: int, what: str, floor: bool = False) -> int:
+    """``dv = round(2^bits (1 - exp(-dt / tau)))`` (``floor``: rounded down, so that the
+    integer decay is never faster than the float one); refuses a time constant the decay
     cannot represent within :data:`MAX_TAU_ERROR`."""
     one = 1 << bits
-    d = int(math.floor(one * (1.0 - math.exp(-dt_s / tau_s))))
+    exact = one * (1.0 - math.exp(-dt_s / tau_s))
+    d = int(math.floor(exact) if floor else round(exact))
     d = min(max(d, 0), one)
     tau_q = math.inf if d == 0 else (math.inf if d == one else -dt_s / math.log(1.0 - d / one))
     if not abs(tau_q - tau_s) <= MAX_TAU_ERROR * tau_s and d < one:
@@ -255,7 +261,7 @@ class FixedPointBackend:
         one = 1 << self.D
         self.S = 1 << (f.membrane_bits - 1 - f.membrane_headroom_bits)
         self.v_max = (1 << (f.membrane_bits - 1)) - 1
-        dv = [decay_steps(t, dt, self.D, f"neuron {nm}") for t, nm in zip(c.tau_s, c.names)]
+        dv = [decay_steps(t, dt, self.D, f"neuron {nm}", floor=True) for t, nm in zip(c.tau_s, c.names)]
         self._a = [one - d for d in dv]                       # v <- v * a >> D
         self._beta = np.array(self._a, dtype=float) / one     # beta' of each neuron
         self._bias_scale = self.S * np.array(dv, dtype=float) / one
@@ -438,6 +444,7 @@ class FixedPointBackend:
         if learn and self.fmt.rounding == "stochastic":
             rng_list = self._rng.integers(0, 1 << D, size=(n_steps, 2 * len(self._coef))).tolist()
         half = 1 << (D - 1)
+        r_v = half if self.fmt.membrane_rounding == "nearest" else 0
         step = self.t_step
         for s in range(n_steps):
             fired = None
@@ -448,7 +455,7 @@ class FixedPointBackend:
                     hold_now = True
                 else:
                     q = v[i] * a[i]
-                    x = (q >> D if q >= 0 else -((-q) >> D)) + u[i] + bias[i]
+                    x = ((q + r_v) >> D if q >= 0 else -((r_v - q) >> D)) + u[i] + bias[i]
                     hold_now = False
                 if x > v_max:
                     x = v_max

@@ -9,7 +9,18 @@ so the drive that makes it fire at rate ``r`` is the inverse,
 
     I(r) = (v_th e^q - v_reset) / (e^q - 1),    q = (1/r - t_ref) / tau_m
 
-(:func:`drive_for_rate`).  An encoder (:mod:`snn_rat.interface.encoder`) turns each bound
+(:func:`drive_for_rate`).  On a time grid of step ``dt`` a neuron fires at the first step
+after its membrane crosses the threshold, so the period it keeps is a whole number of
+steps: with the continuous drive, ``ceil(P / dt)`` for a period ``P = 1/r`` (always rounded
+up, up to a step slow) and, for a period of whole steps, whichever side the last bit of
+the arithmetic falls on (the crossing lands exactly on a step).  With ``dt_s`` given,
+the drive aims the crossing half a step later,
+
+    q = (1/r - t_ref + dt/2) / tau_m,
+
+and the neuron keeps the period rounded to the nearest whole step, ``round(P / dt)``,
+with half a step of margin either way: the same spikes in float or in a chip's integers
+(:mod:`snn_rat.backends.fixed_point`).  The encoder passes the circuit's ``dt``.  An encoder (:mod:`snn_rat.interface.encoder`) turns each bound
 sensor value into a target rate and then into that drive; a rate of 0 gives a drive of 0
 (silent).  Vibration and colour fractions use :func:`ramp_rate`, silent up to a threshold
 and then rising linearly; grid neurons use the grid-cell model (eq. 1-3, bounded).
@@ -31,8 +42,9 @@ def lif_rate(drive, p: LifParams) -> np.ndarray:
     return out
 
 
-def drive_for_rate(rate_hz, p: LifParams) -> np.ndarray:
-    """The constant drive that makes a LIF neuron fire at ``rate_hz`` (0 -> drive 0).
+def drive_for_rate(rate_hz, p: LifParams, dt_s: float | None = None) -> np.ndarray:
+    """The constant drive that makes a LIF neuron fire at ``rate_hz`` (0 -> drive 0); with
+    ``dt_s``, the drive for a neuron stepped at ``dt_s`` (the crossing half a step late).
 
     Below about ``1 / (t_ref + 36 tau_m)`` (1.4 Hz at the defaults) the drive differs from
     the threshold by less than float64 resolves, and the neuron stays silent.
@@ -41,7 +53,7 @@ def drive_for_rate(rate_hz, p: LifParams) -> np.ndarray:
     out = np.zeros_like(r)
     on = r > 0
     period = 1.0 / np.minimum(r[on], 0.999 / max(p.refractory_s, 1e-12))
-    q = (period - p.refractory_s) / p.tau_m_s
+    q = (period - p.refractory_s + (0.5 * dt_s if dt_s else 0.0)) / p.tau_m_s
     eq = np.exp(np.minimum(q, 700.0))
     out[on] = (p.v_threshold * eq - p.v_reset) / (eq - 1.0) - p.v_rest
     return out

@@ -28,9 +28,11 @@ class Encoder:
     vibration: tuple[tuple[int, tuple[float, float, float, float]], ...]   # index, ramp
     color: tuple[tuple[int, str, tuple[float, float, float, float]], ...]  # index, colour, ramp
     lif: tuple[LifParams, ...]
+    dt_s: float | None = None   # the neurons' time step: drives for a neuron on that grid
 
     @classmethod
-    def from_bindings(cls, spec: CircuitSpec, bindings: Bindings) -> "Encoder":
+    def from_bindings(cls, spec: CircuitSpec, bindings: Bindings, dt_s: float | None = None) -> "Encoder":
+        """``dt_s``: the time step the neurons run at (the circuit's by default)."""
         grids = bindings.of_channel("grid")
         b = bindings.inputs
         cells = tuple(GridCell(b[g].grid[0], math.radians(b[g].grid[1]), (b[g].grid[2], b[g].grid[3]),
@@ -42,7 +44,8 @@ class Encoder:
                     for k in bindings.of_channel("color"))
         return cls(n=len(spec.neurons), grid_idx=np.array([spec.index(g) for g in grids], dtype=int),
                    grid_cells=cells, vibration=vib, color=col,
-                   lif=tuple(nrn.lif(spec.lif) for nrn in spec.neurons))
+                   lif=tuple(nrn.lif(spec.lif) for nrn in spec.neurons),
+                   dt_s=spec.dt_s if dt_s is None else dt_s)
 
     def __post_init__(self):
         lif = self.lif
@@ -67,12 +70,13 @@ class Encoder:
 
     def drives(self, rates: np.ndarray) -> np.ndarray:
         """Drive ``I`` of every neuron for the target rates: :func:`~snn_rat.interface.coding.drive_for_rate` with each
-        neuron's own LIF parameters, over all neurons at once."""
+        neuron's own LIF parameters and the time step, over all neurons at once."""
         out = np.zeros(self.n)
         on = np.flatnonzero(rates > 0)
         if len(on):
             p = {k: v[on] for k, v in self._lif.items()}
             period = 1.0 / np.minimum(rates[on], 0.999 / np.maximum(p["refractory_s"], 1e-12))
-            eq = np.exp(np.minimum((period - p["refractory_s"]) / p["tau_m_s"], 700.0))
+            half = 0.5 * self.dt_s if self.dt_s else 0.0
+            eq = np.exp(np.minimum((period - p["refractory_s"] + half) / p["tau_m_s"], 700.0))
             out[on] = (p["v_threshold"] * eq - p["v_reset"]) / (eq - 1.0) - p["v_rest"]
         return out

@@ -232,7 +232,7 @@ def make_loop(exp: ClosedLoopExperiment, seed: int = 0, overrides: tuple[str, ..
             cause_idx={c: tuple(circuit.index(k) for k in bindings.of_channel(c)) for c in ("vibration", "color")})
         localiser = Localiser(exp.localiser, ArenaMap.from_arena(f.arena),
                               link_offset_m(f.urdf, f.robot.camera.link)[:2], mode=exp.localisation)
-        loop = ClosedLoop(backend, world, Encoder.from_bindings(circuit, bindings),
+        loop = ClosedLoop(backend, world, Encoder.from_bindings(circuit, bindings, dt_s=backend.dt_s),
                           Perception(bindings.colors(), exp.behaviour.wall_sector_deg), controller,
                           circuit.plastic_labels(), localiser=localiser)
     except BaseException:
