@@ -106,6 +106,11 @@ class FixedPointFormat:
         return (f"w{self.weight_bits}/x{self.trace_bits}/v{self.membrane_bits} {self.rounding}")
 
 
+#: the format that follows Brian2's float arithmetic closely (the reference for the
+#: others): 16-bit weights and traces, a 24-bit membrane, 20-bit decays and coefficients
+WIDE = FixedPointFormat(weight_bits=16, trace_bits=16, membrane_bits=24, decay_bits=20, coefficient_bits=16)
+
+
 # --------------------------------------------------------------------------- the NIR file
 
 
