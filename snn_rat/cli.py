@@ -97,39 +97,22 @@ def cmd_sweep(args) -> int:
     return 1 if failed else 0
 
 
-class ProgressBar:
-    """One line on stderr: phase, simulated time, real-time factor."""
-
-    def __init__(self, width: int = 30, stream=None):
-        self.width = width
-        self.stream = stream or sys.stderr
-        self.phase = None
-
-    def __call__(self, phase: str, t_s: float, duration_s: float, wall_s: float) -> None:
-        if phase != self.phase and self.phase is not None:
-            self.stream.write("\n")
-        self.phase = phase
-        f = min(1.0, t_s / duration_s) if duration_s > 0 else 1.0
-        bar = "#" * int(round(f * self.width))
-        rtf = t_s / wall_s if wall_s > 0 else float("inf")
-        self.stream.write(f"\r  {phase:<10s} [{bar:<{self.width}s}] {t_s:6.1f}/{duration_s:.0f} s  "
-                          f"{rtf:5.1f}x real time")
-        if f >= 1.0:
-            self.stream.write("\n")
-            self.phase = None
-        self.stream.flush()
-
-
 def cmd_run(args) -> int:
     from .experiment import check_seed, load_experiment, run_experiment, summary_lines
+    from .progress import Progress
 
     overrides = tuple(args.set or ())
     if args.seed is not None:
         check_seed(args.seed)
     cfg, path, _ = load_experiment(args.experiment, overrides)  # fail before creating a folder
     print(f"snn-rat run: {path} (seed {cfg.seed if args.seed is None else args.seed})")
-    run = run_experiment(args.experiment, out=args.out, seed=args.seed, overrides=overrides,
-                         progress=None if args.quiet else ProgressBar())
+    progress = None if args.quiet else Progress()
+    try:
+        run = run_experiment(args.experiment, out=args.out, seed=args.seed, overrides=overrides,
+                             progress=progress)
+    finally:
+        if progress is not None:
+            progress.close()
     print(f"  run folder {run.path}")
     for line in summary_lines(run):
         print(f"  {line}")
@@ -151,7 +134,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--seed", type=int, help="replaces the experiment file's seed")
     r.add_argument("--set", action="append", metavar="KEY=VALUE",
                    help="override a key of the experiment file, e.g. walk.duration_s=60 (repeatable)")
-    r.add_argument("--quiet", action="store_true", help="no progress bar")
+    r.add_argument("--quiet", action="store_true",
+                   help="no progress (otherwise on stderr: a bar per phase, or a line every 10%% when not a terminal)")
     r.set_defaults(func=cmd_run)
 
     sw = sub.add_parser("sweep", aliases=["seeds"],

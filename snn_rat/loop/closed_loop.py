@@ -34,6 +34,7 @@ from ..core.timebase import is_multiple, ratio
 from ..interface.encoder import Encoder
 from ..perception.percept import Perception
 from ..results.schema import PhaseData, tick_fields
+from .sensors import SensorRecorder
 
 
 class Interrupted(KeyboardInterrupt):
@@ -90,7 +91,7 @@ class ClosedLoop:
     def run_phase(self, name: str, duration_s: float, *, world_seed: int, rng: np.random.Generator,
                   world_options: dict | None = None, weights: np.ndarray | None = None,
                   learning: bool = False, vibration_on: bool = True, progress=None,
-                  stop=None, known_start=None) -> PhaseData:
+                  stop=None, known_start=None, record_sensors: bool = False) -> PhaseData:
         """Reset the world and the backend, then run ``duration_s`` of closed loop.
 
         ``known_start`` is the start pose the localiser is told (``None``: it must find
@@ -121,6 +122,7 @@ class ClosedLoop:
             imu_t=np.zeros(n_imu), imu_v=np.zeros(n_imu),
             progress=progress, wall0=time.perf_counter())
         self._phase.stop = stop
+        self._phase.sensors = SensorRecorder() if record_sensors else None
         failure: BaseException | None = None
         hard = False
         try:
@@ -159,6 +161,9 @@ class ClosedLoop:
             imu_keep = imu_t < (k - 1) * self.T + 0.5 * self.world.sensor_periods["imu"]  # obs_0 .. obs_{k-1}
             imu_t, imu_v = imu_t[imu_keep], imu_v[imu_keep]
             events = [ev for ev in events if ev["t"] < (k - 0.5) * self.T]
+        sensors = {}
+        if ps.sensors is not None:
+            sensors = ps.sensors.arrays(t_end=None if complete else (k - 0.5) * self.T, n_imu=len(imu_t))
         wall = time.perf_counter() - ps.wall0
         ticks = {f: v[:k] for f, v in ps.ticks.items()}
         ticks["plastic_weights"] = ps.weights[:k]
@@ -169,7 +174,8 @@ class ClosedLoop:
         return PhaseData(name=ps.name, ticks=ticks, imu_t=imu_t, imu_vibration=imu_v,
                          spike_i=spikes.i[keep], spike_t=spikes.t[keep], events=events, wall_s=wall,
                          timing=timing, complete=complete, names=self.names,
-                         plastic_labels=tuple(self.plastic_labels), colors=self.colors, period_s=self.T)
+                         plastic_labels=tuple(self.plastic_labels), colors=self.colors, period_s=self.T,
+                         sensors=sensors)
 
     # ------------------------------------------------------------------ the tick
 
@@ -237,6 +243,8 @@ class ClosedLoop:
         ps.imu_t[ps.n_imu:ps.n_imu + m] = obs.imu.t
         ps.imu_v[ps.n_imu:ps.n_imu + m] = obs.imu.vibration
         ps.n_imu += m
+        if ps.sensors is not None:
+            ps.sensors.add(obs)
         if event is not None:
             ev = {"phase": ps.name, "t": obs.t, "cause": event.cause, "x": tp.x, "y": tp.y,
                   "yaw": tp.yaw, "motion_spikes": event.motion_spikes,
@@ -281,6 +289,7 @@ class _PhaseState:
     stop: object = None
     stopped: bool = False
     n_counted: int = 0   # rows of ``counts`` filled
+    sensors: SensorRecorder | None = None
     state: bh.BehaviourState = field(default_factory=bh.BehaviourState)
     events: list = field(default_factory=list)
     timing: dict = field(default_factory=dict)

@@ -112,3 +112,22 @@ def _check_image(image: np.ndarray) -> None:
         shape = getattr(image, "shape", None)
         dtype = getattr(image, "dtype", type(image).__name__)
         raise ValueError(f"expected an HxWx3 uint8 RGB image, got shape {shape} dtype {dtype}")
+
+
+def encode_jpeg(image: np.ndarray, quality: int = 90) -> bytes:
+    """An RGB ``HxWx3 uint8`` image as JPEG bytes (baseline, 4:2:0, ``quality`` 1-100);
+    the same image gives the same bytes with the same libjpeg."""
+    _check_image(image)
+    ok, buf = cv2.imencode(".jpg", cv2.cvtColor(image, cv2.COLOR_RGB2BGR),
+                           [int(cv2.IMWRITE_JPEG_QUALITY), int(quality)])
+    if not ok:
+        raise ValueError("OpenCV could not encode the frame as JPEG")
+    return buf.tobytes()
+
+
+def decode_jpeg(data: bytes) -> np.ndarray:
+    """JPEG bytes back to an RGB ``HxWx3 uint8`` image."""
+    img = cv2.imdecode(np.frombuffer(data, dtype=np.uint8), cv2.IMREAD_COLOR)
+    if img is None:
+        raise ValueError("not a JPEG image OpenCV can decode")
+    return cv2.cvtColor(img, cv2.COLOR_BGR2RGB)

@@ -62,6 +62,15 @@ OTHER_STREAMS = (
     Stream("imu_vibration", "m/s^2", "imu", "vibration of every IMU sample, times in imu_t (s)"),
     Stream("spike_t", "s", "spikes", "spike times from the start of the phase; neuron index in spike_i"),
 )
+# recorded only with ``record_sensors`` (snn_rat.loop.sensors)
+SENSOR_STREAMS = (
+    Stream("lidar_ranges", "m", "lidar", "every LiDAR scan, one row per scan at lidar_t (s), one column per "
+           "ray at lidar_angles (rad, robot frame); inf: no return within range"),
+    Stream("camera_jpeg", "bytes", "camera", "every camera frame as JPEG, at camera_t (s); frame i is "
+           "camera_jpeg[camera_jpeg_offsets[i]:camera_jpeg_offsets[i+1]], RGB"),
+    Stream("imu_accel", "m/s^2", "imu", "specific force of every IMU sample, robot frame (x, y, z), at imu_t"),
+    Stream("imu_gyro", "rad/s", "imu", "angular rate of every IMU sample, robot frame (x, y, z), at imu_t"),
+)
 
 
 def _names(stream: Stream, colors: tuple[str, ...]) -> list[str]:
@@ -103,6 +112,7 @@ class PhaseData:
     plastic_labels: tuple[str, ...] = ()
     colors: tuple[str, ...] = ()
     period_s: float = 0.0  # the control period: tick k is at k * period_s
+    sensors: dict[str, np.ndarray] = field(default_factory=dict)  # record_sensors: SENSOR_STREAMS' arrays
 
     @property
     def duration_s(self) -> float:
@@ -118,6 +128,7 @@ class PhaseData:
                    plastic_labels=np.array(self.plastic_labels, dtype=str),
                    colors=np.array(self.colors, dtype=str),
                    complete=np.array(self.complete))
+        out.update(self.sensors)
         return out
 
 

@@ -31,7 +31,7 @@ from ..core import seeding
 from ..core.config import ConfigError, to_dict
 from ..core.timebase import is_multiple
 from ..results import store
-from ..results.schema import Stream, streams_for
+from ..results.schema import SENSOR_STREAMS, Stream, streams_for
 from .base import Task, load_world_files
 
 KINDS = ("closed_loop", "associative_learning")
@@ -90,6 +90,7 @@ class ClosedLoopExperiment:
     behaviour: BehaviourSpec = field(default_factory=BehaviourSpec)
     localisation: str = "landmarks"    # what the grid neurons read: the landmark-corrected estimate, or "odometry"
     localiser: LocaliserSpec = field(default_factory=LocaliserSpec)
+    record_sensors: bool = True        # keep every LiDAR scan, camera frame (JPEG) and IMU sample
 
     def validate(self, check) -> None:
         check.that(self.kind in KINDS, "kind", f"must be one of {KINDS} for this experiment")
@@ -173,8 +174,14 @@ def check_memory(exp: ClosedLoopExperiment, files: Files, available: int | None 
     period = files.robot.physics.control_period_s
     imu = max(1, int(round(period / files.robot.imu.period_s)))
     n_fields = len(tick_fields(files.bindings.colors())) + 1   # + the red-zone stream
+    sensors = 0.0  # record_sensors: float32 ranges per scan, a JPEG (at most the raw frame) per frame, IMU rows
+    if exp.record_sensors:
+        r, cam = files.robot, files.robot.camera
+        sensors = (4 * r.lidar.n_rays * period / r.lidar.period_s
+                   + 3 * cam.width_px * cam.height_px * period / cam.period_s + 24 * imu)
     need = {name: record_bytes(int(round(p.duration_s / period)), n_fields, len(files.circuit.neurons),
                                len(files.circuit.plastic), imu)
+            + int(sensors * round(p.duration_s / period))
             for name, p in exp.phases.items()}
     total = sum(need.values())
     available = available_memory_bytes() if available is None else available
@@ -238,7 +245,7 @@ def phase_weights(phase: PhaseSpec, circuit, learned: np.ndarray | None) -> np.n
 
 
 def run_phase(loop, files: Files, name: str, phase: PhaseSpec, seed: int, learned: np.ndarray | None = None,
-              progress=None, stop=None):
+              progress=None, stop=None, record_sensors: bool = False):
     """Run one phase on ``loop`` and add the task's zone stream; returns its
     :class:`~snn_rat.results.schema.PhaseData`.  ``loop.Interrupted`` and
     ``loop.PhaseFailed`` carry the partial record, with the zone stream added."""
@@ -258,7 +265,7 @@ def run_phase(loop, files: Files, name: str, phase: PhaseSpec, seed: int, learne
                              rng=seeding.rng(seed, f"behaviour/{streams}"), world_options=options,
                              weights=phase_weights(phase, files.circuit, learned),
                              learning=phase.plasticity, vibration_on=phase.vibration, progress=progress,
-                             stop=stop, known_start=known)
+                             stop=stop, known_start=known, record_sensors=record_sensors)
     except (Interrupted, PhaseFailed) as cut:
         _add_zone(cut.record, files.arena)
         raise
@@ -310,12 +317,13 @@ def run(exp: ClosedLoopExperiment, seed: int, run_dir, progress=None, overrides:
         cfg.update(arena=to_dict(f.arena), robot=to_dict(f.robot), urdf=str(f.urdf), circuit=to_dict(f.circuit),
                    bindings=to_dict(f.bindings))
         store.write_json(run_dir / "config.json", cfg)
-        store.write_json(run_dir / "schema.json", {"streams": streams_for(f.bindings.colors(), (ZONE_STREAM,))})
+        extra = (ZONE_STREAM,) + (SENSOR_STREAMS if exp.record_sensors else ())
+        store.write_json(run_dir / "schema.json", {"streams": streams_for(f.bindings.colors(), extra)})
         for name, phase in exp.phases.items():
             if stop is not None and stop():
                 raise Interrupted(None, signum=getattr(stop, "signum", None), before=name)
             try:
-                rec = run_phase(loop, f, name, phase, seed, learned, progress, stop)
+                rec = run_phase(loop, f, name, phase, seed, learned, progress, stop, exp.record_sensors)
             except Interrupted as cut:
                 if not cut.hard:
                     _save(run_dir, cut.record, records, events, f, exp)
