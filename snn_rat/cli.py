@@ -1,4 +1,4 @@
-"""Command line: ``snn-rat run | sweep | export | world | plot``.
+"""Command line: ``snn-rat run | sweep | export | view | world | plot``.
 
 Arguments, output folders and progress only; the work is done by library functions.
 """
@@ -69,6 +69,46 @@ def cmd_export_nir(args) -> int:
         tau = spec.neurons[spec.index(rule["post"])].lif(spec.lif).tau_m_s
         at = f"[{rule['row']}, {rule['col']}]" if "row" in rule else ""
         print(f"  {rule['pre']}->{rule['post']}: {node}{at} W = {w:.6g} s (jump {w / tau:.4f})  [{source.get('at', 'file')}]")
+    return 0
+
+
+def cmd_export_run(args) -> int:
+    """``snn-rat export nwb|mcap RUN -o FILE``: the run in a field's own format."""
+    from .export.common import check_output
+    from .results.store import load_run
+
+    check_output(args.output, args.force)  # before reading anything
+    run = load_run(args.run)
+    if args.format == "nwb":
+        from .export.nwb import write
+
+        out = write(run, args.output, force=args.force)
+        print(f"wrote {out}: {len(run.phases)} phases as epochs, {len(run.phase(run.phases[0]).names)} units "
+              f"(open with pynwb, NWB Widgets or Neurosift)")
+    else:
+        from .export.mcap import SENSOR_TOPICS, write
+
+        counts = write(run, args.output, force=args.force)
+        print(f"wrote {args.output}: {sum(counts.values())} messages (open in Foxglove, or ros2 bag play)")
+        for topic, n in counts.items():
+            print(f"  {topic}: {n}")
+        missing = [t for t in SENSOR_TOPICS if t not in counts]
+        if missing:
+            print(f"  left out {', '.join(missing)}: the run kept no raw sensors (record_sensors = false)")
+    return 0
+
+
+def cmd_view(args) -> int:
+    """``snn-rat view RUN [-o FILE.html]``: one self-contained HTML page of the run."""
+    from .export.common import check_output
+    from .export.viewer import write
+    from .results.store import load_run
+
+    if args.output is not None:
+        check_output(args.output, args.force)
+    run = load_run(args.run)
+    out = write(run, args.output, force=args.force)
+    print(f"wrote {out} ({out.stat().st_size / 1e6:.1f} MB; open it in a browser, no server needed)")
     return 0
 
 
@@ -156,7 +196,7 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--quiet", action="store_true", help="no progress lines")
     sw.set_defaults(func=cmd_sweep)
 
-    ex = sub.add_parser("export", help="export the circuit to a neuromorphic exchange format")
+    ex = sub.add_parser("export", help="export the circuit (nir) or a run (nwb, mcap) to an exchange format")
     exs = ex.add_subparsers(dest="format", required=True)
     en = exs.add_parser("nir", help="the circuit as a NIR graph (nir.read can load it)")
     en.add_argument("circuit", nargs="?", default="associative", help="circuit file or name in circuits/")
@@ -172,6 +212,19 @@ def build_parser() -> argparse.ArgumentParser:
     en.add_argument("-o", "--output", required=True, help="the .nir file to write")
     en.add_argument("--force", action="store_true", help="replace an existing file")
     en.set_defaults(func=cmd_export_nir)
+    for fmt, what, suffix in (("nwb", "a run as Neurodata Without Borders (pynwb, NWB Widgets, Neurosift)", "nwb"),
+                              ("mcap", "a run as MCAP of ROS 2 messages (Foxglove, ros2 bag play)", "mcap")):
+        e = exs.add_parser(fmt, help=what)
+        e.add_argument("run", help="run folder")
+        e.add_argument("-o", "--output", required=True, help=f"the .{suffix} file to write")
+        e.add_argument("--force", action="store_true", help="replace an existing file")
+        e.set_defaults(func=cmd_export_run)
+
+    v = sub.add_parser("view", help="write a run as one self-contained HTML page (zoomable plots, path)")
+    v.add_argument("run", help="run folder")
+    v.add_argument("-o", "--output", help="the .html file to write (default: RUN/view.html)")
+    v.add_argument("--force", action="store_true", help="replace an existing file")
+    v.set_defaults(func=cmd_view)
 
     w = sub.add_parser("world", help="drive a scripted path through an arena and plot every sensor")
     w.add_argument("arena", nargs="?", default="open_field",

@@ -21,7 +21,7 @@ LAYERS = {
     "model": 1, "spatial": 1, "analysis": 1,
     "interface": 2, "worlds": 2, "perception": 2, "control": 2, "results": 2,
     "backends": 3, "loop": 4, "export": 4, "plots": 4,
-    "tasks": 5, "experiment": 6, "sweep": 6, "cli": 7, "__init__": 7, "__main__": 8,
+    "tasks": 5, "experiment": 6, "sweep": 6, "cli": 7, "progress": 7, "__init__": 7, "__main__": 8,
 }
 
 

@@ -42,6 +42,12 @@ HOMES = {
     "dask": ("sweep.py",),
     "distributed": ("sweep.py",),
     "scipy": ("analysis/stats.py",),
+    "pynwb": ("export/nwb.py",),
+    "hdmf": ("export/nwb.py",),
+    "mcap": ("export/mcap.py",),
+    "mcap_ros2": ("export/mcap.py",),
+    "bokeh": ("export/viewer.py",),
+    "tqdm": ("progress.py",),
 }
 
 

@@ -36,7 +36,7 @@ from pathlib import Path
 
 import numpy as np
 from hdmf.backends.hdf5.h5_utils import H5DataIO
-from pynwb import NWBHDF5IO, NWBFile, ProcessingModule, TimeSeries
+from pynwb import NWBHDF5IO, NWBFile, TimeSeries
 from pynwb.behavior import CompassDirection, Position, SpatialSeries
 from pynwb.epoch import TimeIntervals
 from pynwb.file import Subject
