@@ -80,3 +80,16 @@ def trained_test_phase(tmp_path_factory):
     return run_experiment("associative_learning", out=tmp_path_factory.mktemp("trained") / "run", seed=0,
                           figures=False, overrides=("phases.training.duration_s=120", "phases.test.duration_s=60",
                                                     "phases.control.duration_s=5"))
+
+
+EXPORT_RUN = ("phases.training.duration_s=24", "phases.test.duration_s=4", "phases.control.duration_s=4")
+
+
+@pytest.fixture(scope="session")
+def export_run(tmp_path_factory):
+    """Seed 0 of the default experiment, 24 s of training (two bumps) and 4 s each of test
+    and control, with its raw sensors: the run the NWB, MCAP and viewer tests export."""
+    from snn_rat.experiment import run_experiment
+
+    return run_experiment("associative_learning", out=tmp_path_factory.mktemp("export") / "run", seed=0,
+                          figures=False, overrides=EXPORT_RUN)
