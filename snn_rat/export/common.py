@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..results.store import Run, RunError, _umask
+from ..results.store import Run, RunError, file_mode
 
 
 class ExportError(ValueError):
@@ -64,7 +64,7 @@ def atomic_path(path: Path):
     os.close(fd)
     try:
         yield Path(tmp)
-        os.chmod(tmp, 0o666 & ~_umask())
+        os.chmod(tmp, file_mode())
         with open(tmp, "rb") as fh:
             os.fsync(fh.fileno())
         os.replace(tmp, path)

@@ -63,6 +63,11 @@ def _umask() -> int:
     return old
 
 
+def file_mode() -> int:
+    """Permissions of a new file under the process's umask (0644 under umask 022)."""
+    return 0o666 & ~_umask()
+
+
 def _atomic_write(path: Path, write) -> None:
     """Write ``path`` through a temporary file; an ``OSError`` (no space, no permission,
     a file-size limit) names ``path`` and leaves the old file, if any, as it was."""
