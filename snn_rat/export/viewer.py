@@ -178,15 +178,19 @@ def _path_figure(run: Run, phases: list[str], x_range, t_tick: np.ndarray):
     return p
 
 
+_MODEL_ID = re.compile(r'"p\d+"')
 _UUID = re.compile(r"[0-9a-f]{8}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{12}")
 
 
 def _stable_ids(html: str, seed_text: str) -> str:
-    """Bokeh names the page's document and elements by random UUIDs; replace each, in
-    order of appearance, by one derived from the run, so the same run gives the same page."""
+    """Bokeh names the page's document and elements by random UUIDs and its models by a
+    counter of the process; replace each, in order of appearance, by one derived from the
+    run, so the same run gives the same page."""
     ns = uuid.uuid5(uuid.NAMESPACE_URL, f"snn-rat:{seed_text}")
     seen: dict[str, str] = {}
-    return _UUID.sub(lambda m: seen.setdefault(m.group(0), str(uuid.uuid5(ns, str(len(seen))))), html)
+    html = _UUID.sub(lambda m: seen.setdefault(m.group(0), str(uuid.uuid5(ns, str(len(seen))))), html)
+    models: dict[str, str] = {}  # model ids ("p1234") count on from earlier pages of the process
+    return _MODEL_ID.sub(lambda m: models.setdefault(m.group(0), f'"p{1000 + len(models)}"'), html)
 
 
 def write(run: Run, path: str | Path | None = None, force: bool = False) -> Path:
