@@ -24,12 +24,16 @@ from pathlib import Path
 
 import numpy as np
 
+# the closed-loop cases keep no raw sensors (record_sensors): the reference pins what the
+# loop computes, which recording the raw readings leaves as it is
+NO_RAW = ["record_sensors=false"]
 SHORT = {
     "associative_learning": ["phases.training.duration_s=60", "phases.test.duration_s=30",
-                             "phases.control.duration_s=30"],
-    "vibration_avoidance": ["phases.avoidance.duration_s=60"],
+                             "phases.control.duration_s=30"] + NO_RAW,
+    "vibration_avoidance": ["phases.avoidance.duration_s=60"] + NO_RAW,
     "quantisation": ["phases.training.duration_s=60"]
-    + [f"phases.{p}.duration_s=30" for p in ("test_float", "test_8bit", "test_6bit", "test_4bit", "control")],
+    + [f"phases.{p}.duration_s=30" for p in ("test_float", "test_8bit", "test_6bit", "test_4bit", "control")]
+    + NO_RAW,
     "grid_cell_fields": ["walk.duration_s=120"],
 }
 SEEDS = (0, 3)
