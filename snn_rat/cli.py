@@ -1,4 +1,4 @@
-"""Command line: ``snn-rat run | sweep | export | world | plot``.
+"""Command line: ``snn-rat run | sweep | export | view | world | plot``.
 
 Arguments, output folders and progress only; the work is done by library functions.
 """
@@ -72,6 +72,46 @@ def cmd_export_nir(args) -> int:
     return 0
 
 
+def cmd_export_run(args) -> int:
+    """``snn-rat export nwb|mcap RUN -o FILE``: the run in a field's own format."""
+    from .export.common import check_output
+    from .results.store import load_run
+
+    check_output(args.output, args.force)  # before reading anything
+    run = load_run(args.run)
+    if args.format == "nwb":
+        from .export.nwb import write
+
+        out = write(run, args.output, force=args.force)
+        print(f"wrote {out}: {len(run.phases)} phases as epochs, {len(run.phase(run.phases[0]).names)} units "
+              f"(open with pynwb, NWB Widgets or Neurosift)")
+    else:
+        from .export.mcap import SENSOR_TOPICS, write
+
+        counts = write(run, args.output, force=args.force)
+        print(f"wrote {args.output}: {sum(counts.values())} messages (open in Foxglove, or ros2 bag play)")
+        for topic, n in counts.items():
+            print(f"  {topic}: {n}")
+        missing = [t for t in SENSOR_TOPICS if t not in counts]
+        if missing:
+            print(f"  left out {', '.join(missing)}: the run kept no raw sensors (record_sensors = false)")
+    return 0
+
+
+def cmd_view(args) -> int:
+    """``snn-rat view RUN [-o FILE.html]``: one self-contained HTML page of the run."""
+    from .export.common import check_output
+    from .export.viewer import write
+    from .results.store import load_run
+
+    if args.output is not None:
+        check_output(args.output, args.force)
+    run = load_run(args.run)
+    out = write(run, args.output, force=args.force)
+    print(f"wrote {out} ({out.stat().st_size / 1e6:.1f} MB; open it in a browser, no server needed)")
+    return 0
+
+
 def cmd_sweep(args) -> int:
     """``snn-rat sweep`` (and its alias ``seeds``): see :mod:`snn_rat.sweep`."""
     from .sweep import main_log, parse_seeds, parse_vary, summary_lines, sweep
@@ -97,39 +137,22 @@ def cmd_sweep(args) -> int:
     return 1 if failed else 0
 
 
-class ProgressBar:
-    """One line on stderr: phase, simulated time, real-time factor."""
-
-    def __init__(self, width: int = 30, stream=None):
-        self.width = width
-        self.stream = stream or sys.stderr
-        self.phase = None
-
-    def __call__(self, phase: str, t_s: float, duration_s: float, wall_s: float) -> None:
-        if phase != self.phase and self.phase is not None:
-            self.stream.write("\n")
-        self.phase = phase
-        f = min(1.0, t_s / duration_s) if duration_s > 0 else 1.0
-        bar = "#" * int(round(f * self.width))
-        rtf = t_s / wall_s if wall_s > 0 else float("inf")
-        self.stream.write(f"\r  {phase:<10s} [{bar:<{self.width}s}] {t_s:6.1f}/{duration_s:.0f} s  "
-                          f"{rtf:5.1f}x real time")
-        if f >= 1.0:
-            self.stream.write("\n")
-            self.phase = None
-        self.stream.flush()
-
-
 def cmd_run(args) -> int:
     from .experiment import check_seed, load_experiment, run_experiment, summary_lines
+    from .progress import Progress
 
     overrides = tuple(args.set or ())
     if args.seed is not None:
         check_seed(args.seed)
     cfg, path, _ = load_experiment(args.experiment, overrides)  # fail before creating a folder
     print(f"snn-rat run: {path} (seed {cfg.seed if args.seed is None else args.seed})")
-    run = run_experiment(args.experiment, out=args.out, seed=args.seed, overrides=overrides,
-                         progress=None if args.quiet else ProgressBar())
+    progress = None if args.quiet else Progress()
+    try:
+        run = run_experiment(args.experiment, out=args.out, seed=args.seed, overrides=overrides,
+                             progress=progress)
+    finally:
+        if progress is not None:
+            progress.close()
     print(f"  run folder {run.path}")
     for line in summary_lines(run):
         print(f"  {line}")
@@ -151,7 +174,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--seed", type=int, help="replaces the experiment file's seed")
     r.add_argument("--set", action="append", metavar="KEY=VALUE",
                    help="override a key of the experiment file, e.g. walk.duration_s=60 (repeatable)")
-    r.add_argument("--quiet", action="store_true", help="no progress bar")
+    r.add_argument("--quiet", action="store_true",
+                   help="no progress (otherwise on stderr: a bar per phase, or a line every 10%% when not a terminal)")
     r.set_defaults(func=cmd_run)
 
     sw = sub.add_parser("sweep", aliases=["seeds"],
@@ -172,7 +196,7 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--quiet", action="store_true", help="no progress lines")
     sw.set_defaults(func=cmd_sweep)
 
-    ex = sub.add_parser("export", help="export the circuit to a neuromorphic exchange format")
+    ex = sub.add_parser("export", help="export the circuit (nir) or a run (nwb, mcap) to an exchange format")
     exs = ex.add_subparsers(dest="format", required=True)
     en = exs.add_parser("nir", help="the circuit as a NIR graph (nir.read can load it)")
     en.add_argument("circuit", nargs="?", default="associative", help="circuit file or name in circuits/")
@@ -188,6 +212,19 @@ def build_parser() -> argparse.ArgumentParser:
     en.add_argument("-o", "--output", required=True, help="the .nir file to write")
     en.add_argument("--force", action="store_true", help="replace an existing file")
     en.set_defaults(func=cmd_export_nir)
+    for fmt, what, suffix in (("nwb", "a run as Neurodata Without Borders (pynwb, NWB Widgets, Neurosift)", "nwb"),
+                              ("mcap", "a run as MCAP of ROS 2 messages (Foxglove, ros2 bag play)", "mcap")):
+        e = exs.add_parser(fmt, help=what)
+        e.add_argument("run", help="run folder")
+        e.add_argument("-o", "--output", required=True, help=f"the .{suffix} file to write")
+        e.add_argument("--force", action="store_true", help="replace an existing file")
+        e.set_defaults(func=cmd_export_run)
+
+    v = sub.add_parser("view", help="write a run as one self-contained HTML page (zoomable plots, path)")
+    v.add_argument("run", help="run folder")
+    v.add_argument("-o", "--output", help="the .html file to write (default: RUN/view.html)")
+    v.add_argument("--force", action="store_true", help="replace an existing file")
+    v.set_defaults(func=cmd_view)
 
     w = sub.add_parser("world", help="drive a scripted path through an arena and plot every sensor")
     w.add_argument("arena", nargs="?", default="open_field",
