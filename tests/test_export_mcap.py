@@ -45,8 +45,7 @@ def test_every_message_decodes_and_counts_follow_the_rates(export_run, mcap_file
              "/tf": 20.0, "/snn/spikes": 20.0, "/snn/weights": 20.0}
     for topic, rate in rates.items():
         assert abs(got[topic] - sum(rate * d for d in durations)) <= len(durations), topic
-    # the IMU's samples of a phase's last step are never read (the phase ends with it): 200 Hz x (duration - 1 tick)
-    assert abs(got["/imu"] - sum(200.0 * (d - 0.05) for d in durations)) <= len(durations)
+    assert abs(got["/imu"] - sum(200.0 * d for d in durations)) <= len(durations)
     assert got["/arena"] == len(run.phases) and got["/tf_static"] == 1
     times = [t for _, t, _ in msgs]
     assert times == sorted(times)

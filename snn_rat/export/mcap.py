@@ -228,20 +228,26 @@ def _phase(run: Run, ph: str, t0: float, emit, frames: dict) -> None:
         li = ci = ii = 0
         inc = float(angles[1] - angles[0]) if len(angles) > 1 else 0.0
         scan_period = float(lidar_cfg.get("period_s", 0.1))
+
+    def emit_imu(ii: int, until: float) -> int:
+        """The IMU samples from ``ii`` up to time ``until`` (s in the phase); the next index."""
+        while ii < len(it) and it[ii] <= until + 1e-9:
+            ts = t0 + float(it[ii])
+            emit("/imu", ts, {"header": _header(ts, frames["imu"]), "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0},
+                              "orientation_covariance": UNKNOWN,
+                              "angular_velocity": _vec(*gyr[ii].tolist()), "angular_velocity_covariance": ZERO9,
+                              "linear_acceleration": _vec(*acc[ii].tolist()),
+                              "linear_acceleration_covariance": ZERO9})
+            ii += 1
+        return ii
+
     t0_abs = t0 + (float(tk["t"][0]) if n else 0.0)
     emit("/arena", t0_abs, arena_markers(run.config.get("arena", {}), t0_abs,
                                          bool(run.phase_config(ph).get("bumpers", True))))
     for k in range(n):
         t = t0 + float(tk["t"][k])
         if sensors:  # the IMU samples up to this tick, then the scan and frame taken at it
-            while ii < len(it) and it[ii] <= tk["t"][k] + 1e-9:
-                ts = t0 + float(it[ii])
-                emit("/imu", ts, {"header": _header(ts, frames["imu"]), "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0},
-                                  "orientation_covariance": UNKNOWN,
-                                  "angular_velocity": _vec(*gyr[ii].tolist()), "angular_velocity_covariance": ZERO9,
-                                  "linear_acceleration": _vec(*acc[ii].tolist()),
-                                  "linear_acceleration_covariance": ZERO9})
-                ii += 1
+            ii = emit_imu(ii, float(tk["t"][k]))
             while li < len(lt) and lt[li] <= tk["t"][k] + 1e-9:
                 ts = t0 + float(lt[li])
                 emit("/scan", ts, {"header": _header(ts, frames["lidar"]), "angle_min": float(angles[0]),
@@ -270,3 +276,5 @@ def _phase(run: Run, ph: str, t0: float, emit, frames: dict) -> None:
                                 "neuron_index": si[a:b].tolist(), "times": (st[a:b] + t0).tolist()})
         emit("/snn/weights", t, {"header": _header(t, ""), "labels": labels,
                                  "weights": weights[k].tolist()})
+    if sensors:  # the samples of the step after the last tick, which ends the phase
+        emit_imu(ii, math.inf)

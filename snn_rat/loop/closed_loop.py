@@ -135,7 +135,14 @@ class ClosedLoop:
         self._phase = None
         if ps.pending:
             try:
-                self.world.result()  # keep the world's pipe in step
+                last, _ = self.world.result()  # the step of the last tick; keeps the world's pipe in step
+                if ps.k == n and not (ps.stopped or hard or failure):  # its IMU samples end the phase's record
+                    m = len(last.imu.t)
+                    ps.imu_t[ps.n_imu:ps.n_imu + m] = last.imu.t
+                    ps.imu_v[ps.n_imu:ps.n_imu + m] = last.imu.vibration
+                    ps.n_imu += m
+                    if ps.sensors is not None:
+                        ps.sensors.add_imu(last)
             except Exception as exc:  # noqa: BLE001
                 failure = failure or exc
             ps.pending = False

@@ -49,6 +49,10 @@ class SensorRecorder:
             self.camera_t.append(float(cam.t))
             self.frames.append(encode_jpeg(cam.image, self.quality))
             self.hfov_deg = float(cam.hfov_deg)
+        self.add_imu(obs)
+
+    def add_imu(self, obs) -> None:
+        """Record the IMU samples of ``obs`` only (the step after a phase's last tick)."""
         imu = obs.imu
         self.accel.append(np.asarray(imu.accel, dtype=np.float32).reshape(-1, 3))
         self.gyro.append(np.asarray(imu.gyro, dtype=np.float32).reshape(-1, 3))

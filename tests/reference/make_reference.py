@@ -11,7 +11,10 @@ History of ``reference.json``: first made from 2886f07, against which the layere
 was shown to change no result.  Re-made when the spatial code changed on purpose (the
 landmark-corrected pose and single-field place cells: grid and place spikes, counts and
 rates changed; every event, trajectory, weight and the vibration, colour and motion spikes
-stayed bit for bit the same, checked when re-made).
+stayed bit for bit the same, checked when re-made).  Re-made when the rate code began to
+aim each threshold crossing half a step after the period (every spike train of a driven
+neuron, and so the behaviour, changed) and a phase's record began to keep the IMU samples
+of the step after its last tick.
 """
 
 from __future__ import annotations
