@@ -1,6 +1,11 @@
 """Real-time factor of the default closed-loop experiment, and where the time goes.
 
-Run: ``python benchmarks/closed_loop.py [--scale 1.0] [--local] [--seed 0]``.
+Run: ``python benchmarks/closed_loop.py [--scale 1.0] [--local] [--seed 0] [--backend brian2]``.
+
+``--backend fixed_point`` measures the integer backend (:mod:`snn_rat.backends.fixed_point`,
+its format from the experiment's ``[fixed_point]`` table or ``--set fixed_point.KEY=V``)
+and then the Brian2 backend on the same phases, one after the other, and prints both
+real-time factors side by side.
 
 Runs every phase of ``experiments/associative_learning.toml`` (durations times
 ``--scale``) and prints, per phase and overall, robot seconds per wall second, then the
@@ -28,18 +33,12 @@ from snn_rat.experiment import load_experiment
 from snn_rat.tasks.closed_loop import make_loop, run_phase
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--scale", type=float, default=1.0, help="multiply every phase duration")
-    ap.add_argument("--local", action="store_true", help="step the world in this process")
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                    help="override an experiment key, e.g. localisation=odometry")
-    args = ap.parse_args()
-    exp = load_experiment("associative_learning", tuple(args.set))[0]
+def measure(exp, args, backend: str) -> dict:
+    """Run every phase of ``exp`` on ``backend``; print per-phase and per-tick numbers;
+    return the overall real-time factor and the neural time per tick."""
+    exp = replace(exp, circuit_backend=backend)
     phases = {k: replace(p, duration_s=p.duration_s * args.scale) for k, p in exp.phases.items()}
-    print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}; "
-          f"world {'in this process' if args.local else 'in its own process'}")
+    print(f"\n== backend {backend}" + (f" ({exp.fixed_point.label()})" if backend == "fixed_point" else ""))
     t_build = time.perf_counter()
     loop, files = make_loop(exp, args.seed, parallel=not args.local)
     print(f"network and world built in {time.perf_counter() - t_build:.1f} s")
@@ -66,8 +65,10 @@ def main() -> None:
     print(f"overall: {robot_s:.0f} s of robot time in {wall_s:.1f} s: {robot_s / wall_s:.1f}x real time")
     tick_parts = sum(v for k, v in main_parts.items() if k != "total")
     per = 1e3 / ticks
+    neural = (main_parts["total"] - tick_parts) * per
+    steps = int(round(files.robot.physics.control_period_s / (exp.dt_s or files.circuit.dt_s)))
     print(f"\nwall time per 50 ms tick ({ticks} ticks):")
-    print(f"  main process   Brian2 network (50 neural steps)  {(main_parts['total'] - tick_parts) * per:6.2f} ms")
+    print(f"  main process   {backend + ' network':<17s}({steps} neural steps) {neural:6.2f} ms")
     for k, label in (("decode", "decoding motion spikes"), ("localise", "pose estimate (landmark EKF)"),
                      ("coding", "coding sensors -> drives"),
                      ("recording", "recording"), ("world_wait", "waiting for / talking to the world")):
@@ -75,6 +76,27 @@ def main() -> None:
     for k, label in (("physics", "physics, IMU, contacts (10 steps)"), ("lidar", "LiDAR scan (10 Hz)"),
                      ("camera", "camera + OpenCV colour (10 Hz)"), ("other", "poses, observation")):
         print(f"  world          {label:<33s} {world_parts.get(k, 0.0) * per:6.2f} ms")
+    return {"rtf": robot_s / wall_s, "neural_ms": neural}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scale", type=float, default=1.0, help="multiply every phase duration")
+    ap.add_argument("--local", action="store_true", help="step the world in this process")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--backend", default="brian2", help="brian2, or fixed_point (then Brian2 as well, for comparison)")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="override an experiment key, e.g. localisation=odometry")
+    args = ap.parse_args()
+    exp = load_experiment("associative_learning", tuple(args.set))[0]
+    print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}; "
+          f"world {'in this process' if args.local else 'in its own process'}")
+    order = [args.backend] + (["brian2"] if args.backend != "brian2" else [])
+    results = {b: measure(exp, args, b) for b in order}
+    if len(results) > 1:
+        print("\nbackends, one after the other on the same phases:")
+        for b, r in results.items():
+            print(f"  {b:<12s} {r['rtf']:5.1f}x real time overall, {r['neural_ms']:5.2f} ms of neural simulation per tick")
 
 
 if __name__ == "__main__":

@@ -1,0 +1,66 @@
+"""How closely the fixed_point backend follows Brian2 on recorded closed-loop inputs.
+
+Run: ``python benchmarks/fixed_point_fidelity.py RUN [RUN ...] [--phases training,test]
+[--set fixed_point.KEY=V ...]``.
+
+For every run folder and phase, the recorded drives (:mod:`snn_rat.backends.replay`) go
+open loop through Brian2 and through the fixed_point backend (the wide format,
+:data:`~snn_rat.backends.fixed_point.WIDE`, unless ``--set`` says otherwise), with
+plasticity as the phase had it and the weights it started from; it prints, per phase and
+pooled over the runs, the motion neuron's spike counts, the share of Brian2's motion spikes
+that the integer circuit has within 1 ms and at the same step, and the plastic weight at
+the end.  A measurement, not a test.
+"""
+
+from __future__ import annotations
+
+import argparse
+from snn_rat.backends import make_backend
+from snn_rat.backends.fixed_point import WIDE
+from snn_rat.backends.replay import agreement, recorded_drives, replay
+from snn_rat.core.config import apply_overrides, build, to_dict
+from snn_rat.export.nir import roundtrip, run_snapshot
+from snn_rat.model.circuit import CircuitSpec
+from snn_rat.results.store import load_run
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("runs", nargs="+", help="closed-loop run folders (Brian2 runs)")
+    ap.add_argument("--phases", default="training,test")
+    ap.add_argument("--set", action="append", default=[], metavar="fixed_point.KEY=VALUE")
+    args = ap.parse_args()
+    from snn_rat.backends.fixed_point import FixedPointFormat
+
+    data = apply_overrides(to_dict(WIDE), tuple(args.set), "fixed_point", "the wide format")
+    fmt = build(FixedPointFormat, data, "--set", "fixed_point")
+    print(f"fixed_point format: {fmt}")
+    pooled: dict[str, list] = {}
+    for path in args.runs:
+        run = load_run(path)
+        spec = build(CircuitSpec, run.config["circuit"], str(run.path / "config.json"), "circuit")
+        motion = spec.index("motion")
+        for phase in args.phases.split(","):
+            cfg = run.phase_config(phase)
+            weights = run_snapshot(run, "end")[1] if cfg.get("weight") == "learned" else None
+            drives = recorded_drives(run, phase, spec)
+            learning = bool(cfg.get("plasticity"))
+            ref, w_ref = replay(make_backend("brian2", spec), drives, 0.05, learning, weights)
+            chip = make_backend("fixed_point", spec, graph=roundtrip(spec), fmt=fmt, seed=0)
+            out, w_out = replay(chip, drives, 0.05, learning, weights)
+            a = agreement(ref, out, motion, "motion", spec.dt_s, 1e-3)
+            pooled.setdefault(phase, []).append(a)
+            w_txt = f"  weight {w_ref[-1, 0]:.4f} vs {w_out[-1, 0]:.4f}" if len(w_ref) and w_ref.shape[1] else ""
+            print(f"{path}  {phase:<9s} motion {a.n_reference:4d} vs {a.n_other:4d} ({a.count_error:+.1%}), "
+                  f"within 1 ms {a.within:.1%}, same step {a.identical:.1%}{w_txt}")
+    for phase, rows in pooled.items():
+        n_ref = sum(r.n_reference for r in rows)
+        n_out = sum(r.n_other for r in rows)
+        within = sum(r.within * r.n_reference for r in rows) / max(n_ref, 1)
+        same = sum(r.identical * r.n_reference for r in rows) / max(n_ref, 1)
+        print(f"pooled {phase:<9s} motion {n_ref} vs {n_out} ({(n_out - n_ref) / max(n_ref, 1):+.1%}), "
+              f"within 1 ms {within:.1%}, same step {same:.1%} (min over runs {min(r.within for r in rows):.1%})")
+
+
+if __name__ == "__main__":
+    main()
