@@ -62,6 +62,8 @@ def test_spikes_positions_epochs_and_events_read_back_as_the_run(export_run, nwb
 
         vib = nwb.acquisition["imu_vibration"]
         assert vib.unit == "m/s^2" and len(vib.data) == sum(len(run.phase(p)["imu_t"]) for p in run.phases)
+        imu_t = np.concatenate([run.phase(p)["imu_t"] + offsets[p] for p in run.phases])
+        np.testing.assert_allclose(vib.get_timestamps(), imu_t, rtol=0, atol=1e-9)
         w = nwb.processing["plasticity"]["weight_color_to_motion"].data[:]
         assert np.array_equal(w, run.timeline("plastic_weights", "color->motion")[1])
         assert np.array_equal(nwb.processing["perception"]["red_fraction"].data[:], run.timeline("red_fraction")[1])

@@ -204,8 +204,14 @@ def _avoidances(run: Run, phases: list[str], offsets: dict, mode: np.ndarray, pe
 def _sensors(nwb: NWBFile, run: Run, phases: list[str], offsets: dict, rate: float) -> None:
     imu_t = np.concatenate([run.phase(p)["imu_t"] + offsets[p] for p in phases])
     imu_v = np.concatenate([run.phase(p)["imu_vibration"] for p in phases])
+    # regular samples (every phase complete, one after another) by start and rate, as NWB
+    # prefers; timestamps otherwise (a phase cut short leaves a gap)
+    step = np.diff(imu_t)
+    regular = len(imu_t) > 1 and np.allclose(step, step[0], rtol=0, atol=1e-9)
+    timing = ({"starting_time": float(imu_t[0]), "rate": 1.0 / float(step[0])} if regular
+              else {"timestamps": _gz(imu_t)})
     nwb.add_acquisition(TimeSeries(
-        name="imu_vibration", data=_gz(imu_v), timestamps=_gz(imu_t), unit="m/s^2",
+        name="imu_vibration", data=_gz(imu_v), unit="m/s^2", **timing,
         description="vibration of every IMU sample, a = sqrt(x^2 + y^2 + (z - g)^2) of the specific force "
                     "(robot frame); the vibration neuron is driven above the binding's threshold"))
     perception = nwb.create_processing_module("perception", "What the camera's colour detection reported, per tick")
