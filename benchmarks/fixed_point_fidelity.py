@@ -42,7 +42,10 @@ def main() -> None:
         motion = spec.index("motion")
         for phase in args.phases.split(","):
             cfg = run.phase_config(phase)
-            weights = run_snapshot(run, "end")[1] if cfg.get("weight") == "learned" else None
+            weights = None
+            if cfg.get("weight") == "learned":  # the plastic weights the phase started from
+                weights = run_snapshot(run, "start")[1]
+                weights[spec.plastic_indices()] = run.phase(phase).stream("plastic_weights")[0]
             drives = recorded_drives(run, phase, spec)
             learning = bool(cfg.get("plasticity"))
             ref, w_ref = replay(make_backend("brian2", spec), drives, 0.05, learning, weights)

@@ -47,6 +47,28 @@ def test_the_integer_neuron_keeps_the_coded_period_as_brian2_does():
         assert set(isis[1]) == {int(np.floor(1 / (rate * SPEC.dt_s) + 0.5))}  # the period to the nearest step
 
 
+def test_a_jump_onto_a_refractory_neuron_is_dropped_as_brian2_drops_it():
+    """The motion neuron fires on a vibration spike; a colour spike one step later lands in
+    its refractory period and must leave no trace in either backend."""
+    vib, color, motion = SPEC.index("vibration"), SPEC.index("color"), SPEC.index("motion")
+    lif = SPEC.neurons[vib].lif(SPEC.lif)
+    w = np.array(SPEC.initial_weights())
+    w[SPEC.synapse_index("color", "motion")] = 0.9
+    out = []
+    for be in (make_backend("brian2", SPEC), fixed()):
+        be.reset(weights=w)
+        drives = np.zeros(len(SPEC.neurons))
+        drives[vib] = drive_for_rate(np.array([20.0]), lif, SPEC.dt_s)[0]     # first spike at step 47
+        drives[color] = drive_for_rate(np.array([1000.0 / 51]), lif, SPEC.dt_s)[0]   # one step later
+        be.set_drives(drives)
+        sp = be.run(0.051)   # to just after the colour jump reached the refractory motion neuron
+        out.append({k: np.round(sp.t[sp.i == k] / SPEC.dt_s).astype(int).tolist() for k in (vib, color, motion)})
+        out[-1]["v_motion"] = float(be.snapshot()["v"][motion])
+    (b, f) = out
+    assert b[vib] == f[vib] == [48] and b[color] == f[color] == [49] and b[motion] == f[motion] == [49]
+    assert b["v_motion"] == 0.0 and f["v_motion"] == 0.0   # kept, the jump would have left 0.86
+
+
 def test_the_wide_format_follows_brian2_on_recorded_closed_loop_inputs(recorded):
     for phase in ("training", "test"):
         drives = recorded_drives(recorded, phase, SPEC)

@@ -19,7 +19,8 @@ before ``on_post``).  The reset is moved before the synapses (Brian2's default p
 after them, so a jump arriving in the step its target fires would be wiped); a zero
 ``delay_s`` still reaches the target one step after the presynaptic spike (it is added
 after the target's state update and threshold).  Refractoriness holds ``v`` (no leak, no
-threshold) for ``refractory_s`` after a spike; jumps arriving then still add to ``v``.
+threshold) for ``refractory_s`` after a spike, and jumps arriving then are dropped
+(``v`` is ``unless refractory``, so Brian2 adds a jump only onto a neuron that is not).
 """
 
 from __future__ import annotations
@@ -105,9 +106,9 @@ class Brian2Backend:
         self.index = {name: k for k, name in enumerate(spec.names)}
         self.G = b2.NeuronGroup(n, LIF_EQUATIONS, threshold="v > v_th", reset="v = v_reset\nnspk += 1",
                                 refractory="t_ref", method="exact", dt=dt, name="neurons")
-        # reset right after the threshold, before this step's synaptic inputs arrive: an
-        # input in the step a neuron fires then counts towards the next spike instead of
-        # being wiped by the reset (Brian2's default puts resets after synapses)
+        # reset right after the threshold, before this step's synaptic effects (Brian2's
+        # default puts resets after synapses); with t_ref > 0 a jump arriving in the step a
+        # neuron fires is dropped (it is refractory), with t_ref = 0 it counts towards the next spike
         self.G.resetter["spike"].when = "thresholds"
         self.G.resetter["spike"].order = 1
         lif = [nrn.lif(spec.lif) for nrn in spec.neurons]

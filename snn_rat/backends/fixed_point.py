@@ -10,12 +10,19 @@ at the circuit's ``dt``, in the form of Loihi's compartments and learning engine
 ``Loihi2FLearningRule``).  Every width is a key of :class:`FixedPointFormat`.
 
 Membrane (``membrane_bits``, signed, saturating).  ``v`` is held in units of
-``S = 2^(membrane_bits - 8)`` per unit of the circuit's ``v`` (threshold 1 -> ``S``;
-room for 128 thresholds either way).  Each step, in Lava's order::
+``S = 2^(membrane_bits - 1 - membrane_headroom_bits)`` per unit of the circuit's ``v``
+(threshold 1 -> ``S``; room for ``2^membrane_headroom_bits`` thresholds either way: above
+the threshold a neuron fires whatever the excess, so an excitatory circuit needs little).
+Each step, in Lava's order::
 
     v <- sign(v) * ((|v| * (2^D - dv)) >> D) + u + b        (not refractory)
-    v <- v + u                                             (refractory: held, inputs kept)
-    spike if v > theta;  then v <- v_reset, refractory for round(t_ref / dt) - 1 steps
+    spike if v > theta;  then v <- v_reset
+
+and for ``R = round(t_ref / dt)`` steps after a spike the neuron is refractory as Brian2's
+``(unless refractory)`` makes it: ``v`` is held for the first ``R - 1`` of them (no decay, no
+bias, no threshold), and every input that reaches it in those ``R`` steps (spikes emitted
+from its own spike's step on) is dropped, as Brian2 drops the jumps onto a refractory
+neuron.
 
 with ``D = decay_bits`` (12 on Loihi), ``dv = floor(2^D (1 - exp(-dt / tau_m)))``, ``u`` the
 sum of the integer weights of the spikes emitted in the step before (one step per hop, as
@@ -98,6 +105,10 @@ class FixedPointFormat:
         check.that(self.membrane_rounding in MEMBRANE_ROUNDINGS, "membrane_rounding",
                    f"must be one of {MEMBRANE_ROUNDINGS} (got {self.membrane_rounding!r})")
         check.positive(self, "trace_max_spikes")
+        if isinstance(self.trace_bits, int) and 2 <= self.trace_bits <= 16:
+            check.that(self.trace_max_spikes <= (1 << self.trace_bits) - 1, "trace_max_spikes",
+                       f"must be at most 2^trace_bits - 1 = {(1 << self.trace_bits) - 1} (one unit per spike; "
+                       f"got {self.trace_max_spikes})")
         check.that(isinstance(self.membrane_headroom_bits, int) and
                    1 <= self.membrane_headroom_bits <= self.membrane_bits - 8, "membrane_headroom_bits",
                    f"must be a whole number from 1 to membrane_bits - 8 (got {self.membrane_headroom_bits!r})")
@@ -259,7 +270,7 @@ class FixedPointBackend:
         self.names = c.names
         self.dt_s = c.dt_s if dt_s is None else float(dt_s)
         self.tick_period_s = tick_period_s
-        self._rng = seeding.rng(seed, "fixed_point/rounding")
+        self._seed, self._seeding = seed, seeding
         f = self.fmt
         dt = self.dt_s
         self.D = f.decay_bits
@@ -273,7 +284,7 @@ class FixedPointBackend:
         self._theta = [int(round(x * self.S)) for x in c.v_threshold]
         self._v_reset = [int(round(x * self.S)) for x in c.v_reset]
         self._v_rest = [int(round(x * self.S)) for x in c.v_leak]
-        self._hold = [max(int(round(r / dt)) - 1, 0) for r in c.refractory_s]
+        self._refractory = [max(int(round(r / dt)), 0) for r in c.refractory_s]   # R, in steps
         # chip units per unit of jump weight, per synapse: beta' of the target times S
         self._scale = self._beta[c.post] * self.S
         self._groups: dict[str, list[int]] = {}
@@ -316,6 +327,18 @@ class FixedPointBackend:
         w = c.weights if weights is None else np.asarray(weights, dtype=float)
         if w.shape != c.weights.shape:
             raise ValueError(f"weights must have one value per synapse ({c.weights.size}), got {w.shape}")
+        if not np.all(np.isfinite(w)):
+            raise ValueError(f"weights must be finite (got {w.tolist()})")
+        for g, ks in self._groups.items():
+            bad = [k for k in ks if w[k] < 0 and not self._signed[g]]
+            if bad:
+                raise ValueError(f"synapse group {g!r} is excitatory only in the NIR file (unsigned mantissas); "
+                                 f"it cannot hold the negative weight {w[bad[0]]} of synapse "
+                                 f"{c.names[c.pre[bad[0]]]}->{c.names[c.post[bad[0]]]}")
+        # the rounding stream restarts at every reset, so a phase's draws do not depend on
+        # how many the phases before it made
+        self._resets = getattr(self, "_resets", -1) + 1
+        self._rng = self._seeding.rng(self._seed, f"fixed_point/rounding/{self._resets}")
         n = len(c.names)
         self._m = [0] * len(w)
         self._e = [0] * len(w)
@@ -440,7 +463,7 @@ class FixedPointBackend:
         """``n_steps`` steps of the integer circuit at constant drives."""
         D = self.D
         v, ref, u, bias = self._v, self._ref, self._u, self._bias
-        a, theta, v_reset, hold = self._a, self._theta, self._v_reset, self._hold
+        a, theta, v_reset, refractory = self._a, self._theta, self._v_reset, self._refractory
         out, w_int, counts = self._out, self._w_int, self._counts
         v_max, v_min = self.v_max, -self.v_max
         n = len(v)
@@ -451,42 +474,46 @@ class FixedPointBackend:
         half = 1 << (D - 1)
         r_v = half if self.fmt.membrane_rounding == "nearest" else 0
         step = self.t_step
-        for s in range(n_steps):
-            fired = None
-            for i in range(n):
-                if ref[i]:
-                    x = v[i] + u[i]
-                    ref[i] -= 1
-                    hold_now = True
-                else:
+        try:
+            for s in range(n_steps):
+                fired = None
+                for i in range(n):
+                    r = ref[i]
+                    if r > 1:       # held: no decay, no bias, no threshold, inputs dropped
+                        ref[i] = r - 1
+                        continue
                     q = v[i] * a[i]
-                    x = ((q + r_v) >> D if q >= 0 else -((r_v - q) >> D)) + u[i] + bias[i]
-                    hold_now = False
-                if x > v_max:
-                    x = v_max
-                elif x < v_min:
-                    x = v_min
-                if not hold_now and x > theta[i]:
-                    x = v_reset[i]
-                    ref[i] = hold[i]
-                    if fired is None:
-                        fired = [i]
+                    x = ((q + r_v) >> D if q >= 0 else -((r_v - q) >> D)) + bias[i]
+                    if r:           # the last refractory step: it integrates, but drops inputs
+                        ref[i] = 0
                     else:
-                        fired.append(i)
-                v[i] = x
-            u = [0] * n
-            if fired is not None:
-                for i in fired:
-                    counts[i] += 1
-                    spike_steps.append(step)
-                    spike_idx.append(i)
-                    for j, k in out[i]:
-                        u[j] += w_int[k]
-            if learn:
-                self._learn(fired, rng_list[s] if rng_list is not None else None, half)
-            step += 1
-        self._u = u
-        self.t_step = step
+                        x += u[i]
+                    if x > v_max:
+                        x = v_max
+                    elif x < v_min:
+                        x = v_min
+                    if x > theta[i]:
+                        x = v_reset[i]
+                        ref[i] = refractory[i]
+                        if fired is None:
+                            fired = [i]
+                        else:
+                            fired.append(i)
+                    v[i] = x
+                u = [0] * n
+                if fired is not None:
+                    for i in fired:
+                        counts[i] += 1
+                        spike_steps.append(step)
+                        spike_idx.append(i)
+                        for j, k in out[i]:
+                            u[j] += w_int[k]
+                if learn:
+                    self._learn(fired, rng_list[s] if rng_list is not None else None, half)
+                step += 1
+        finally:  # an interrupt between steps leaves a consistent state
+            self._u = u
+            self.t_step = step
 
     def _learn(self, fired, rand, half) -> None:
         """One step of the learning engine: trace decay, impulses, the Oja update at post
