@@ -46,12 +46,16 @@ def main() -> None:
             if cfg.get("weight") == "learned":  # the plastic weights the phase started from
                 weights = run_snapshot(run, "start")[1]
                 weights[spec.plastic_indices()] = run.phase(phase).stream("plastic_weights")[0]
-            drives = recorded_drives(run, phase, spec)
+            dt = run.config.get("experiment", {}).get("dt_s") or spec.dt_s
+            period = float(run.config["robot"]["physics"]["control_period_s"])
+            drives = recorded_drives(run, phase, spec, dt)
             learning = bool(cfg.get("plasticity"))
-            ref, w_ref = replay(make_backend("brian2", spec), drives, 0.05, learning, weights)
-            chip = make_backend("fixed_point", spec, graph=roundtrip(spec), fmt=fmt, seed=0)
-            out, w_out = replay(chip, drives, 0.05, learning, weights)
-            a = agreement(ref, out, motion, "motion", spec.dt_s, 1e-3)
+            ref, w_ref = replay(make_backend("brian2", spec, dt_s=dt, tick_period_s=period), drives, period,
+                                learning, weights)
+            chip = make_backend("fixed_point", spec, graph=roundtrip(spec), fmt=fmt, seed=0, dt_s=dt,
+                                tick_period_s=period)
+            out, w_out = replay(chip, drives, period, learning, weights)
+            a = agreement(ref, out, motion, "motion", dt, 1e-3)
             pooled.setdefault(phase, []).append(a)
             w_txt = f"  weight {w_ref[-1, 0]:.4f} vs {w_out[-1, 0]:.4f}" if len(w_ref) and w_ref.shape[1] else ""
             print(f"{path}  {phase:<9s} motion {a.n_reference:4d} vs {a.n_other:4d} ({a.count_error:+.1%}), "

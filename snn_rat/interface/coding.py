@@ -19,8 +19,10 @@ the drive aims the crossing half a step later,
     q = (1/r - t_ref + dt/2) / tau_m,
 
 and the neuron keeps the period rounded to the nearest whole step, ``round(P / dt)``,
-with half a step of margin either way: the same spikes in float or in a chip's integers
-(:mod:`snn_rat.backends.fixed_point`).  The encoder passes the circuit's ``dt``.  An encoder (:mod:`snn_rat.interface.encoder`) turns each bound
+with half a step of margin either way, which arithmetic errors smaller than that margin
+cannot move: float (Brian2) and a chip's integers with wide enough decay constants
+(:mod:`snn_rat.backends.fixed_point`) then keep the same periods.  The encoder passes
+the circuit's ``dt``.  An encoder (:mod:`snn_rat.interface.encoder`) turns each bound
 sensor value into a target rate and then into that drive; a rate of 0 gives a drive of 0
 (silent).  Vibration and colour fractions use :func:`ramp_rate`, silent up to a threshold
 and then rising linearly; grid neurons use the grid-cell model (eq. 1-3, bounded).
