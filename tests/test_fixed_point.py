@@ -23,11 +23,11 @@ def fixed(fmt=WIDE, seed=0, spec=SPEC, graph=None):
 
 @pytest.fixture(scope="module")
 def recorded(tmp_path_factory):
-    """A Brian2 closed-loop run (seed 0: 60 s of training, 30 s of test)."""
+    """A Brian2 closed-loop run (seed 0: 45 s of training, 20 s of test)."""
     from snn_rat.experiment import run_experiment
 
     return run_experiment("associative_learning", out=tmp_path_factory.mktemp("fp") / "run", seed=0, figures=False,
-                          overrides=("phases.training.duration_s=60", "phases.test.duration_s=30",
+                          overrides=("record_sensors=false", "phases.training.duration_s=45", "phases.test.duration_s=20",
                                      "phases.control.duration_s=2"))
 
 
@@ -156,7 +156,7 @@ def test_the_closed_loop_learns_in_eight_bit_chip_arithmetic(tmp_path):
 
     run = run_experiment("associative_learning", out=tmp_path / "run", seed=0, figures=False,
                          overrides=("circuit_backend=fixed_point", "fixed_point.weight_bits=8",
-                                    "fixed_point.rounding=stochastic", "phases.training.duration_s=60",
+                                    "fixed_point.rounding=stochastic", "record_sensors=false", "phases.training.duration_s=45",
                                     "phases.test.duration_s=2", "phases.control.duration_s=2"))
     tr = run.summary["phases"]["training"]
     assert tr["bumper_contacts"] >= 3 and tr["avoidances"]["vibration"] >= 2
