@@ -44,7 +44,7 @@ def test_norse_loads_the_default_export_and_runs_the_test_phase_close_to_brian2(
     m = res["motion"]
     assert res["duration_s"] == pytest.approx(60.0) and m["brian2_spikes"] >= 20
     # Norse steps by forward Euler and lets a spike's jump reach the threshold in the step
-    # it arrives; Brian2 decays it once first: motion fires more often (measured +26%,
+    # it arrives; Brian2 decays it once first: motion fires more often (measured +23%,
     # half its spikes within 2 ms), never less, never wildly more
     assert 1.0 <= m["count_ratio"] <= 1.5, m
     assert m["matched_within_tol"] >= 0.4, m
