@@ -137,10 +137,7 @@ class ClosedLoop:
             try:
                 last, _ = self.world.result()  # the step of the last tick; keeps the world's pipe in step
                 if ps.k == n and not (ps.stopped or hard or failure):  # its IMU samples end the phase's record
-                    m = len(last.imu.t)
-                    ps.imu_t[ps.n_imu:ps.n_imu + m] = last.imu.t
-                    ps.imu_v[ps.n_imu:ps.n_imu + m] = last.imu.vibration
-                    ps.n_imu += m
+                    ps.keep_imu(last)
                     if ps.sensors is not None:
                         ps.sensors.add_imu(last)
             except Exception as exc:  # noqa: BLE001
@@ -246,10 +243,7 @@ class ClosedLoop:
         rec["front_range"][k] = percept.wall[0]
         rec["tilt"][k] = info.tilt_rad
         ps.rates[k] = rates
-        m = len(obs.imu.t)
-        ps.imu_t[ps.n_imu:ps.n_imu + m] = obs.imu.t
-        ps.imu_v[ps.n_imu:ps.n_imu + m] = obs.imu.vibration
-        ps.n_imu += m
+        ps.keep_imu(obs)
         if ps.sensors is not None:
             ps.sensors.add(obs)
         if event is not None:
@@ -300,3 +294,10 @@ class _PhaseState:
     state: bh.BehaviourState = field(default_factory=bh.BehaviourState)
     events: list = field(default_factory=list)
     timing: dict = field(default_factory=dict)
+
+    def keep_imu(self, obs) -> None:
+        """Append the IMU samples of ``obs`` to the phase's record."""
+        m = len(obs.imu.t)
+        self.imu_t[self.n_imu:self.n_imu + m] = obs.imu.t
+        self.imu_v[self.n_imu:self.n_imu + m] = obs.imu.vibration
+        self.n_imu += m
