@@ -112,19 +112,19 @@ def test_wheels_and_avoidance_turn_away_from_the_cue():
     angles = np.radians(np.arange(-135, 136))
     far = np.full(angles.shape, 2.0)
     # red seen to the left (bearing > 0): a colour-triggered turn goes right (clockwise)
-    st, v, w, ev = bh.step(bh.BehaviourState(), 1, 0, 3, math.radians(10), wall_steer(angles, far, spec.wall_sector_deg), 0.05, spec, rng, CRUISE)
+    st, v, w, ev = bh.step(bh.BehaviourState(), 1, "color", math.radians(10), wall_steer(angles, far, spec.wall_sector_deg), 0.05, spec, rng, CRUISE)
     assert ev.cause == "color" and st.mode == "turn" and w < 0 and v == 0
     # a bump: back off first
-    st, v, w, ev = bh.step(bh.BehaviourState(), 2, 1, 0, math.nan, wall_steer(angles, far, spec.wall_sector_deg), 0.05, spec, rng, CRUISE)
+    st, v, w, ev = bh.step(bh.BehaviourState(), 2, "vibration", math.nan, wall_steer(angles, far, spec.wall_sector_deg), 0.05, spec, rng, CRUISE)
     assert ev.cause == "vibration" and st.mode == "backup" and v < 0
     # no motion spike: explore at cruise speed
-    st, v, w, ev = bh.step(bh.BehaviourState(), 0, 0, 0, math.nan, wall_steer(angles, far, spec.wall_sector_deg), 0.05, spec, rng, CRUISE)
+    st, v, w, ev = bh.step(bh.BehaviourState(), 0, "other", math.nan, wall_steer(angles, far, spec.wall_sector_deg), 0.05, spec, rng, CRUISE)
     assert ev is None and v == CRUISE
     # a wall ahead: slow down and steer to the open side
     near = far.copy()
     near[np.abs(angles) < np.radians(40)] = 0.2
     near[angles > np.radians(40)] = 0.5
-    st, v, w, ev = bh.step(bh.BehaviourState(), 0, 0, 0, math.nan, wall_steer(angles, near, spec.wall_sector_deg), 0.05, spec, rng, CRUISE)
+    st, v, w, ev = bh.step(bh.BehaviourState(), 0, "other", math.nan, wall_steer(angles, near, spec.wall_sector_deg), 0.05, spec, rng, CRUISE)
     assert v < CRUISE and w < 0  # more room on the right
 
 

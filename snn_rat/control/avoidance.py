@@ -1,9 +1,20 @@
 """The avoidance controller: the motion neuron's spikes and the percept to wheel speeds.
 
 Each tick it reads the spike counts of the tick just simulated, names the cause of an
-avoidance from which bound inputs spiked (``vibration`` before ``color``, else
-``other``), turns away from the most salient bound colour it sees, and steps the
-explore / avoid state machine of :mod:`snn_rat.control.behaviour`.
+avoidance (:func:`attribute`), turns away from the most salient bound colour it sees, and
+steps the explore / avoid state machine of :mod:`snn_rat.control.behaviour`.
+
+**The cause of an avoidance.**  The motion neuron fired in the tick because its inputs
+delivered charge: an input neuron ``i`` that spiked ``n_i`` times through a synapse of
+weight ``w_i`` (the jump of the motion neuron's ``v`` per spike, threshold 1) delivered
+``n_i w_i``.  The cause is
+
+- ``vibration`` if a vibration neuron spiked in the tick (the unconditioned stimulus: its
+  synapse alone fires the motion neuron);
+- else whichever of ``color`` and ``place`` delivered more charge,
+  ``Q_c = sum over the inputs i of cause c of n_i w_i`` (a tie goes to ``color``), with the
+  weights as they stand at the end of the tick;
+- else ``other`` (no input of a named cause spiked: the motion neuron's own state).
 """
 
 from __future__ import annotations
@@ -15,20 +26,62 @@ import numpy as np
 
 from . import behaviour as bh
 
-CAUSES = ("vibration", "color")  # checked in this order; no spike of either: "other"
+CAUSES = ("vibration", "color", "place")  # and "other": no input of these spiked
 MODE_CODE = {m: i for i, m in enumerate(bh.MODES)}
+
+
+def attribute(counts: np.ndarray, w_in: np.ndarray, cause_idx: dict[str, tuple[int, ...]]) -> str:
+    """The cause of the motion neuron's spikes in a tick (the rule of the module's
+    docstring): ``counts`` the tick's spike counts per neuron, ``w_in`` each neuron's weight
+    onto the motion neuron (0 where it has no synapse), ``cause_idx`` cause -> neurons."""
+    if any(counts[i] > 0 for i in cause_idx.get("vibration", ())):
+        return "vibration"
+    q = {c: float(sum(counts[i] * w_in[i] for i in cause_idx.get(c, ()))) for c in ("color", "place")}
+    if q["color"] <= 0 and q["place"] <= 0:
+        return "other"
+    return "color" if q["color"] >= q["place"] else "place"
 
 
 @dataclass(frozen=True)
 class AvoidanceController:
     """``motion_idx``: the neuron bound to the avoidance actuator; ``cause_idx``: cause ->
-    indices of the input neurons whose spikes name it."""
+    indices of the input neurons whose spikes name it; ``w_static``: each neuron's fixed
+    weight onto the motion neuron (0 where none); ``plastic_in``: ``(slot, neuron)`` of
+    each plastic synapse onto the motion neuron, ``slot`` its index in the backend's
+    ``plastic_weights()``."""
 
     spec: bh.BehaviourSpec
     cruise_m_s: float
     wheel_separation_m: float
     motion_idx: int
     cause_idx: dict[str, tuple[int, ...]]
+    w_static: tuple[float, ...] = ()
+    plastic_in: tuple[tuple[int, int], ...] = ()
+
+    @classmethod
+    def for_circuit(cls, circuit, motion: str, cause_idx: dict[str, tuple[int, ...]], **kw) -> "AvoidanceController":
+        """The controller of ``circuit`` with ``motion`` bound to the avoidance."""
+        m = circuit.index(motion)
+        w = [0.0] * len(circuit.neurons)
+        plastic = set(circuit.plastic_indices())
+        slot = {k: j for j, k in enumerate(circuit.plastic_indices())}
+        p_in = []
+        for k, syn in enumerate(circuit.synapses):
+            if circuit.index(syn.post) != m:
+                continue
+            i = circuit.index(syn.pre)
+            if k in plastic:
+                p_in.append((slot[k], i))
+            else:
+                w[i] += syn.weight
+        return cls(motion_idx=m, cause_idx=cause_idx, w_static=tuple(w), plastic_in=tuple(p_in), **kw)
+
+    def weights_in(self, plastic_weights: np.ndarray) -> np.ndarray:
+        """Each neuron's weight onto the motion neuron now."""
+        w = np.array(self.w_static, dtype=float)
+        for j, i in self.plastic_in:
+            w[i] += plastic_weights[j]
+        return w
 
     def cue_bearing(self, colors: dict) -> float:
         """Bearing (rad) of the bound colour covering most of the frame; NaN if none shows."""
@@ -39,12 +92,13 @@ class AvoidanceController:
         return bearing
 
     def step(self, state: bh.BehaviourState, counts: np.ndarray, colors: dict, wall: tuple[float, float],
-             dt_s: float, rng: np.random.Generator, orient: bool = False):
+             dt_s: float, rng: np.random.Generator, orient: bool = False, plastic_weights=()):
         """Returns ``(state, left, right, event)``: wheel surface speeds (m/s) and the
         avoidance started this tick, if any; ``orient``: the pose is not known (turn on
-        the spot to find the landmarks)."""
-        spikes = {c: sum(counts[i] for i in self.cause_idx.get(c, ())) for c in CAUSES}
-        state, v, w, event = bh.step(state, counts[self.motion_idx], spikes["vibration"], spikes["color"],
+        the spot to find the landmarks); ``plastic_weights``: the backend's, now."""
+        w_in = self.weights_in(np.asarray(plastic_weights, dtype=float)) if self.w_static else np.ones(len(counts))
+        cause = attribute(counts, w_in, self.cause_idx)
+        state, v, w, event = bh.step(state, counts[self.motion_idx], cause,
                                      self.cue_bearing(colors), wall, dt_s, self.spec, rng, self.cruise_m_s,
                                      orient)
         left, right = bh.wheels(v, w, self.wheel_separation_m)

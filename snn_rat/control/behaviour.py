@@ -10,8 +10,8 @@ with ``b`` the wheel separation.
   ``tau_turn_s``); near a wall (the LiDAR's nearest return in the front sector closer than
   ``wall_distance_m``) it slows and steers towards the more open side.
 - **avoid**: ``trigger_spikes`` motion spikes in one tick start an avoidance, whose cause
-  is the tick's input: ``vibration`` if the vibration neuron spiked, else ``color`` if the
-  colour neuron did, else ``other``.  After a bump the robot first backs off for
+  (``vibration``, ``color``, ``place`` or ``other``) the caller names from the tick's input
+  (:func:`snn_rat.control.avoidance.attribute`).  After a bump the robot first backs off for
   ``backup_s``; then it turns on the spot, away from the colour's bearing if it sees the
   colour (else in a random direction), by an angle drawn from ``turn_deg``; then it drives
   straight for ``escape_s`` before exploring again.  Motion spikes during an avoidance do
@@ -76,26 +76,16 @@ class Avoidance:
     motion_spikes: int
 
 
-def classify(vibration_spikes: float, color_spikes: float) -> str:
-    if vibration_spikes > 0:
-        return "vibration"
-    if color_spikes > 0:
-        return "color"
-    return "other"
-
-
-def step(state: BehaviourState, motion_spikes: float, vibration_spikes: float, color_spikes: float,
-         color_bearing: float, wall: tuple[float, float], dt_s: float,
+def step(state: BehaviourState, motion_spikes: float, cause: str, color_bearing: float, wall: tuple[float, float], dt_s: float,
          spec: BehaviourSpec, rng: np.random.Generator,
          cruise_m_s: float, orient: bool = False) -> tuple[BehaviourState, float, float, Avoidance | None]:
     """One control tick: returns the new state, forward speed (m/s), turn rate (rad/s) and
-    the avoidance that started this tick, if any.  ``wall`` is
+    the avoidance that started this tick, if any (``cause`` names it).  ``wall`` is
     :func:`snn_rat.perception.lidar.wall_steer` of the tick's LiDAR scan; ``cruise_m_s``
     the robot's cruise speed; ``orient``: the robot does not know where it is."""
     nearest, side = wall
     event = None
     if state.mode in ("explore", "orient") and motion_spikes >= spec.trigger_spikes:
-        cause = classify(vibration_spikes, color_spikes)
         event = Avoidance(cause, int(motion_spikes))
         if math.isfinite(color_bearing):
             sign = -1.0 if color_bearing > 0 else 1.0  # turn away from the cue

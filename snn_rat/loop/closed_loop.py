@@ -216,8 +216,10 @@ class ClosedLoop:
             pose, localised = odom, True
         t_loc = clock() - cl0
         ps.timing["localise"] = ps.timing.get("localise", 0.0) + t_loc
+        plastic_w = self.backend.plastic_weights()
         state, left, right, event = self.controller.step(ps.state, counts, percept.colors, percept.wall,
-                                                         self.T, ps.rng, orient=not localised)
+                                                         self.T, ps.rng, orient=not localised,
+                                                         plastic_weights=plastic_w)
         ps.state = state
         c2 = clock()
         fractions = {c: b.fraction for c, b in percept.colors.items()}
@@ -238,7 +240,7 @@ class ClosedLoop:
             rec[f"{c}_bearing"][k] = blob.bearing_rad if blob.fraction > 0 else np.nan
         rec["bumper_contact"][k] = info.bumper_contact
         rec["wall_contact"][k] = info.wall_contact
-        ps.weights[k] = self.backend.plastic_weights()
+        ps.weights[k] = plastic_w
         rec["mode"][k] = MODE_CODE[state.mode]
         rec["front_range"][k] = percept.wall[0]
         rec["tilt"][k] = info.tilt_rad

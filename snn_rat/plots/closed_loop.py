@@ -16,6 +16,7 @@ from .world import color_rgb, draw_arena, run_arena, vibration_threshold
 
 CAUSE_STYLE = {"vibration": dict(marker="^", color="darkorange", label="avoidance: vibration"),
                "color": dict(marker="o", color="red", label="avoidance: colour"),
+               "place": dict(marker="s", color="tab:green", label="avoidance: place"),
                "other": dict(marker="x", color="0.3", label="avoidance: other")}
 
 
@@ -24,11 +25,15 @@ def _color_inputs(run: Run) -> list[dict]:
     return [b for b in run.config.get("bindings", {}).get("inputs", {}).values() if b.get("channel") == "color"]
 
 
+ZONE_STYLE = {"red_zone": ("darkred", "red zone (bumper area)"), "blue_zone": ("navy", "blue zone")}
+
+
 def _zone(ax, arena: ArenaSpec) -> None:
-    poly = arena.zone_polygon()
-    if poly:
-        ax.add_patch(Polygon(poly, closed=True, fill=False, ls="--", lw=1.0, ec="darkred",
-                             label="red zone (bumper area)"))
+    for zone in arena.zones():
+        poly = arena.zone_polygon(zone)
+        color, label = ZONE_STYLE.get(zone, ("0.3", zone))
+        if poly:
+            ax.add_patch(Polygon(poly, closed=True, fill=False, ls="--", lw=1.0, ec=color, label=label))
 
 
 def plot_trajectory(run: Run, phase: str, ax=None, title: str | None = None):
@@ -38,15 +43,23 @@ def plot_trajectory(run: Run, phase: str, ax=None, title: str | None = None):
     d = run.phase(phase)
     draw_arena(ax, arena, bumpers=bool(run.phase_config(phase).get("bumpers", True)))
     _zone(ax, arena)
-    ax.plot(d.stream("x"), d.stream("y"), color="k", lw=0.7, label="path (true)")
+    t0 = float(run.phase_config(phase).get("cue_off_after_s") or 0.0)
+    x, y, t = d.stream("x"), d.stream("y"), d.t
+    if t0 > 0:  # the cues seen: faint; from the moment they go off (what the measures count): black
+        k = int(np.searchsorted(t, t0 - 1e-9))
+        ax.plot(x[:k + 1], y[:k + 1], color="0.65", lw=0.7, label=f"path, cues seen (first {t0:g} s)")
+        ax.plot(x[k:], y[k:], color="k", lw=0.7, label="path, cues off (true)")
+    else:
+        ax.plot(x, y, color="k", lw=0.7, label="path (true)")
     for cause, style in CAUSE_STYLE.items():
-        ev = [e for e in run.events if e["phase"] == phase and e["cause"] == cause]
+        ev = [e for e in run.events if e["phase"] == phase and e["cause"] == cause and e["t"] >= t0 - 1e-9]
         if ev:
             ax.scatter([e["x"] for e in ev], [e["y"] for e in ev], s=40, zorder=5, edgecolors="k",
                        linewidths=0.5, marker=style["marker"], color=style["color"],
                        label=f"{style['label']} ({len(ev)})")
     s = run.summary.get("phases", {}).get(phase, {})
-    ax.set_title(title or f"{phase}: {s.get('red_zone_entries', '?')} red-zone entries, "
+    blue = f", {s['blue_zone_entries']} blue-zone" if "blue_zone_entries" in s else ""
+    ax.set_title(title or f"{phase}: {s.get('red_zone_entries', '?')} red-zone entries{blue}, "
                  f"{s.get('bumper_contacts', '?')} bumper contacts", fontsize=9)
     ax.legend(loc="lower left", fontsize=6.5, framealpha=0.85)
     return ax
@@ -124,7 +137,7 @@ def plot_weight(run: Run, ax=None):
     ax = ax or plt.subplots(figsize=(11, 3.8))[1]
     offsets = run.phase_offsets()
     labels = [f"{p['pre']}->{p['post']}" for p in run.config.get("circuit", {}).get("plastic", [])]
-    styles = ["k", "tab:blue", "tab:green", "tab:purple"]
+    styles = ["k", "tab:blue", "tab:green", "tab:purple"] if len(labels) <= 4 else [plt.get_cmap("tab10")(i) for i in range(10)]
     for ph in run.phases:
         d = run.phase(ph)
         offset = offsets[ph]
@@ -215,6 +228,69 @@ def plot_after_learning(run: Run, fig=None):
     return fig
 
 
+def plot_test_phases(run: Run, fig=None):
+    """Every phase without plasticity side by side: paths, avoidance onsets by cause."""
+    phases = [ph for ph in run.phases if not run.phase_config(ph).get("plasticity", True)]
+    fig = fig or plt.figure(figsize=(4.6 * len(phases), 5.0))
+    axs = np.atleast_1d(fig.subplots(1, len(phases)))
+    for ax, ph in zip(axs, phases):
+        cfg = run.phase_config(ph)
+        what = (f"cues off at {cfg['cue_off_after_s']:g} s" if cfg.get("cue_off_after_s") is not None else "cues seen")
+        if cfg.get("lesion"):
+            what += ", lesioned " + ", ".join(cfg["lesion"])
+        what += ", weights " + str(cfg.get("weight", "initial"))
+        s = run.summary.get("phases", {}).get(ph, {})
+        blue = f", {s['blue_zone_entries']} blue" if "blue_zone_entries" in s else ""
+        plot_trajectory(run, ph, ax, title=f"{ph} ({what})\n{s.get('red_zone_entries', '?')} red-zone entries{blue}")
+    fig.suptitle("Test phases (plasticity frozen, no bumpers, no vibration input), avoidance onsets by cause")
+    fig.tight_layout()
+    return fig
+
+
+def plot_memory_map(run: Run, ax=None):
+    """What the robot remembers of places: each place neuron's field (whole-run rate map on
+    the true pose, level 0.2 of its peak) filled in the colour of its learned weight onto
+    the motion neuron (the end of the first phase that learns), the zones outlined.  A
+    weight >= 1 (the motion neuron's threshold) means that one place spike alone starts an
+    avoidance."""
+    from matplotlib import colors as mcolors
+    from .spatial_loop import neuron_maps
+
+    learn = [ph for ph in run.phases if run.phase_config(ph).get("plasticity", False)]
+    plastic = run.config.get("circuit", {}).get("plastic", [])
+    rows = {p["pre"]: (j, p) for j, p in enumerate(plastic) if p["pre"].startswith("place")}
+    ax = ax or plt.subplots(figsize=(6.4, 5.6))[1]
+    arena = run_arena(run)
+    draw_arena(ax, arena, bumpers=True)
+    _zone(ax, arena)
+    if not rows or not learn:
+        ax.set_title("no plastic place -> motion synapse in this circuit", fontsize=9)
+        return ax
+    w_end = run.phase(learn[0]).stream("plastic_weights")[-1]
+    w_top = max(p["w_max"] for _, p in rows.values())
+    norm = mcolors.Normalize(0.0, w_top)
+    cmap = plt.get_cmap("viridis")
+    maps = neuron_maps(run, list(rows))
+    for name, (j, p) in rows.items():
+        rm = maps.get(name)
+        if rm is None or not np.isfinite(rm.rate).any() or np.nanmax(rm.rate) <= 0:
+            continue
+        peak = np.nanmax(rm.rate)
+        cx, cy = rm.centres
+        r = np.nan_to_num(rm.rate).T
+        ax.contourf(cx, cy, r, levels=[0.2 * peak, np.inf], colors=[cmap(norm(w_end[j]))], alpha=0.75)
+        ax.contour(cx, cy, r, levels=[0.2 * peak], colors="k", linewidths=0.6)
+        iy, ix = np.unravel_index(np.argmax(r), r.shape)
+        ax.annotate(f"{name}\nw={w_end[j]:.2f}", (cx[ix], cy[iy]), ha="center", va="center", fontsize=7,
+                    color="w" if norm(w_end[j]) < 0.6 else "k")
+    sm = plt.cm.ScalarMappable(norm=norm, cmap=cmap)
+    ax.figure.colorbar(sm, ax=ax, fraction=0.046, label="learned weight place -> motion (threshold 1)")
+    ax.set_title(f"Spatial memory after {learn[0]}: each place field in the colour of its weight onto motion",
+                 fontsize=9)
+    ax.legend(loc="lower left", fontsize=6.5, framealpha=0.85)
+    return ax
+
+
 def save_loop_figures(run: Run) -> list[Path]:
     from .spatial_loop import plot_localisation, plot_place_fields
 
@@ -225,4 +301,7 @@ def save_loop_figures(run: Run) -> list[Path]:
         figs["place_fields"] = plot_place_fields
     if "test" in run.phases and "control" in run.phases:
         figs["after_learning"] = plot_after_learning
+    if any(p.get("pre", "").startswith("place") for p in run.config.get("circuit", {}).get("plastic", [])):
+        figs["memory_map"] = lambda r: plot_memory_map(r).figure
+        figs["test_phases"] = plot_test_phases
     return save_all(run, figs)

@@ -41,6 +41,7 @@ STARTS = ("arena", "random")
 START_MARGIN_M = 0.3  # a random start lies this far inside the wall, outside the red zone
 FILES = ("arena", "robot", "circuit", "bindings")
 ZONE_STREAM = Stream("in_zone", "bool", "tick", "the true position lies in the arena's red zone")
+BLUE_ZONE_STREAM = Stream("in_blue_zone", "bool", "tick", "the true position lies in the arena's blue zone")
 
 
 @dataclass(frozen=True)
@@ -57,9 +58,22 @@ class PhaseSpec:
     streams: str = ""     # name of the phase's random streams (world, behaviour); the phase's own by default
     start: str = "arena"  # "arena": the arena's start pose, told to the localiser; "random": neither told
     cue_offset_deg: float = 0.0  # every coloured arc rotated by this (deg, counter-clockwise)
+    cue_off_after_s: float | None = None  # the arcs turn white at this time; the phase's measures count from then
+    lesion: tuple[str, ...] = ()  # "PRE->POST" (neuron or population names): those plastic synapses start at their initial weights
+
+    @property
+    def scored_from_s(self) -> float:
+        """Where the phase's measures start (s into the phase)."""
+        return self.cue_off_after_s or 0.0
 
     def validate(self, check) -> None:
         check.positive(self, "duration_s")
+        if self.cue_off_after_s is not None:
+            check.that(0 <= self.cue_off_after_s < self.duration_s, "cue_off_after_s",
+                       f"must be >= 0 and < duration_s={self.duration_s} (got {self.cue_off_after_s})")
+        for i, item in enumerate(self.lesion):
+            check.that(item.count("->") == 1 and all(item.split("->")), f"lesion[{i}]",
+                       f"must be 'PRE->POST', neuron or population names (got {item!r})")
         check.that(self.start in STARTS, "start", f"must be one of {STARTS} (got {self.start!r})")
         check.that(self.weight_bits == 0 or MIN_BITS <= self.weight_bits <= MAX_BITS, "weight_bits",
                    f"must be 0 (float) or {MIN_BITS}-{MAX_BITS} (got {self.weight_bits})")
@@ -142,6 +156,12 @@ def resolve_files(exp: ClosedLoopExperiment, overrides: tuple[str, ...] = ()) ->
     if exp.behaviour.backup_speed_m_s > robot.max_wheel_speed_m_s:
         raise ConfigError("experiment", "behaviour.backup_speed_m_s",
                           f"must not exceed robot.max_wheel_speed_m_s={robot.max_wheel_speed_m_s}")
+    for name, p in exp.phases.items():
+        for i, item in enumerate(p.lesion):
+            if not lesioned(circuit, (item,)):
+                raise ConfigError("experiment", f"phases.{name}.lesion[{i}]",
+                                  f"{item!r} names no plastic synapse of circuit {circuit.name!r} "
+                                  f"(plastic: {', '.join(circuit.plastic_labels())})")
     files = Files(arena, robot, urdf, circuit, bindings)
     check_memory(exp, files)
     return files
@@ -178,7 +198,7 @@ def check_memory(exp: ClosedLoopExperiment, files: Files, available: int | None 
 
     period = files.robot.physics.control_period_s
     imu = max(1, int(round(period / files.robot.imu.period_s)))
-    n_fields = len(tick_fields(files.bindings.colors())) + 1   # + the red-zone stream
+    n_fields = len(tick_fields(files.bindings.colors())) + len(files.arena.zones())  # + the zone streams
     sensors = 0.0  # record_sensors: float32 ranges per scan, a JPEG (at most the raw frame) per frame, IMU rows
     if exp.record_sensors:
         r, cam = files.robot, files.robot.camera
@@ -232,11 +252,11 @@ def make_loop(exp: ClosedLoopExperiment, seed: int = 0, overrides: tuple[str, ..
                        gui=exp.gui)
     try:
         backend = make_backend_for(exp, circuit, seed, T, nir_path)
-        controller = AvoidanceController(
-            spec=exp.behaviour, cruise_m_s=f.robot.cruise_speed_m_s,
-            wheel_separation_m=f.robot.wheel_separation_m,
-            motion_idx=circuit.index(bindings.actuator("avoidance")),
-            cause_idx={c: tuple(circuit.index(k) for k in bindings.of_channel(c)) for c in ("vibration", "color")})
+        cause_idx = {c: tuple(circuit.index(k) for k in bindings.of_channel(c)) for c in ("vibration", "color")}
+        cause_idx["place"] = tuple(i for i, nrn in enumerate(circuit.neurons) if nrn.group == "place")
+        controller = AvoidanceController.for_circuit(
+            circuit, bindings.actuator("avoidance"), cause_idx, spec=exp.behaviour,
+            cruise_m_s=f.robot.cruise_speed_m_s, wheel_separation_m=f.robot.wheel_separation_m)
         localiser = Localiser(exp.localiser, ArenaMap.from_arena(f.arena),
                               link_offset_m(f.urdf, f.robot.camera.link)[:2], mode=exp.localisation)
         loop = ClosedLoop(backend, world, Encoder.from_bindings(circuit, bindings, dt_s=backend.dt_s),
@@ -248,13 +268,34 @@ def make_loop(exp: ClosedLoopExperiment, seed: int = 0, overrides: tuple[str, ..
     return loop, f
 
 
+def lesioned(circuit, lesion: tuple[str, ...]) -> list[int]:
+    """Spec indices of the plastic synapses that ``lesion`` names: ``"PRE->POST"`` with each
+    side a neuron's name or a population's (``place->motion``: every place neuron's)."""
+    def match(name: str, key: str) -> bool:
+        return key == name or key == circuit.neurons[circuit.index(name)].group
+
+    out = []
+    for k in circuit.plastic_indices():
+        syn = circuit.synapses[k]
+        for item in lesion:
+            pre, post = item.split("->")
+            if match(syn.pre, pre.strip()) and match(syn.post, post.strip()):
+                out.append(k)
+                break
+    return out
+
+
 def phase_weights(phase: PhaseSpec, circuit, learned: np.ndarray | None) -> np.ndarray | None:
-    """The weights a phase starts from (``None``: the circuit file's)."""
+    """The weights a phase starts from (``None``: the circuit file's): the learned ones for
+    ``weight = "learned"``, with the ``lesion``-ed synapses back at their initial weights."""
     weights = None
     if phase.weight == "learned":
         if learned is None:
             raise ValueError("the phase wants the learned weights, but no earlier phase learned")
-        weights = learned
+        weights = np.array(learned, dtype=float)
+        init = circuit.initial_weights()
+        for k in lesioned(circuit, phase.lesion):
+            weights[k] = init[k]
     if phase.weight_bits:
         from ..model.quantize import quantize_spec_weights
 
@@ -274,6 +315,8 @@ def run_phase(loop, files: Files, name: str, phase: PhaseSpec, seed: int, learne
     options: dict = {"bumpers": phase.bumpers}
     if phase.cue_offset_deg:
         options["cue_offset_deg"] = phase.cue_offset_deg
+    if phase.cue_off_after_s is not None:
+        options["cues_off_at_s"] = phase.cue_off_after_s
     if phase.start == "random":
         options["start"] = random_start(files.arena, seeding.rng(seed, f"start/{streams}"))
         known = None
@@ -315,6 +358,9 @@ def random_start(arena, rng: np.random.Generator):
 def _add_zone(rec, arena) -> None:
     tk = rec.ticks
     tk["in_zone"] = np.array([arena.in_zone(x, y) for x, y in zip(tk["x"], tk["y"])], dtype=float)
+    if arena.blue_zone is not None:
+        tk["in_blue_zone"] = np.array([arena.in_zone(x, y, "blue_zone") for x, y in zip(tk["x"], tk["y"])],
+                                      dtype=float)
 
 
 def run(exp: ClosedLoopExperiment, seed: int, run_dir, progress=None, overrides: tuple[str, ...] = (),
@@ -337,7 +383,8 @@ def run(exp: ClosedLoopExperiment, seed: int, run_dir, progress=None, overrides:
         cfg.update(arena=to_dict(f.arena), robot=to_dict(f.robot), urdf=str(f.urdf), circuit=to_dict(f.circuit),
                    bindings=to_dict(f.bindings))
         store.write_json(run_dir / "config.json", cfg)
-        extra = (ZONE_STREAM,) + (SENSOR_STREAMS if exp.record_sensors else ())
+        extra = ((ZONE_STREAM,) + ((BLUE_ZONE_STREAM,) if f.arena.blue_zone is not None else ())
+                 + (SENSOR_STREAMS if exp.record_sensors else ()))
         store.write_json(run_dir / "schema.json", {"streams": streams_for(f.bindings.colors(), extra)})
         for name, phase in exp.phases.items():
             if stop is not None and stop():
@@ -390,19 +437,25 @@ def summarize(records: list, arena, exp: ClosedLoopExperiment) -> dict:
         dur = rec.duration_s
         robot_s += dur
         wall_s += rec.wall_s
-        causes = {"vibration": 0, "color": 0, "other": 0}
-        for ev in rec.events:
+        spec = exp.phases.get(rec.name)
+        t0 = spec.scored_from_s if spec is not None else 0.0
+        scored = t >= t0 - 1e-9
+        ts = t[scored]
+        events = [ev for ev in rec.events if ev["t"] >= t0 - 1e-9]
+        causes = {"vibration": 0, "color": 0, "place": 0, "other": 0}
+        for ev in events:
             causes[ev["cause"]] = causes.get(ev["cause"], 0) + 1
         bumps = onsets(tk["bumper_contact"])
-        dist = distance_to_arc(tk["x"], tk["y"], arena) if len(t) else np.array([np.inf])
+        dist = distance_to_arc(tk["x"][scored], tk["y"][scored], arena) if len(ts) else np.array([np.inf])
         pw = tk["plastic_weights"]
         w = pw[:, 0] if pw.shape[1] else np.zeros(0)
         pos_err, head_err = pose_errors(tk["x"], tk["y"], tk["yaw"], tk["pose_x"], tk["pose_y"], tk["pose_yaw"])
-        p = {"duration_s": dur, "complete": rec.complete,
+        in_red = tk["in_zone"][scored].astype(bool)
+        p = {"duration_s": dur, "complete": rec.complete, "scored_from_s": t0,
              "localisation": error_summary(pos_err, head_err),
-             "avoidances": causes, "avoidances_total": len(rec.events),
+             "avoidances": causes, "avoidances_total": len(events),
              "bumper_contacts": int(bumps.size),
-             "red_zone_entries": zone_entries(tk["in_zone"], t),
+             "red_zone_entries": zone_entries(in_red, ts),
              "closest_to_red_wall_m": float(np.min(dist)),
              "weight_start": float(w[0]) if len(w) else None,
              "weight_end": float(w[-1]) if len(w) else None,
@@ -410,6 +463,17 @@ def summarize(records: list, arena, exp: ClosedLoopExperiment) -> dict:
              "spikes": {n: int(np.sum(rec.spike_i == i)) for i, n in enumerate(rec.names)},
              "real_time_factor": dur / rec.wall_s if rec.wall_s > 0 else None,
              "wall_s": rec.wall_s}
+        p["weights_end"] = p["plastic_weights_end"]
+        first = np.flatnonzero(in_red)
+        p["time_to_first_red_zone_entry_s"] = float(ts[first[0]] - t0) if first.size else float(dur - t0)
+        p["first_red_zone_entry_censored"] = not first.size  # no entry: the time above is the phase's scored length
+        if "in_blue_zone" in tk:
+            p["blue_zone_entries"] = zone_entries(tk["in_blue_zone"][scored].astype(bool), ts)
+        d_place = [arena.distance_to_zone(ev["x"], ev["y"]) for ev in events if ev["cause"] == "place"]
+        p["place_onset_to_red_zone_m"] = float(np.median(d_place)) if d_place else None
+        if len(pw) and spec is not None and spec.plasticity:
+            until = bumps[0] + 1 if bumps.size else len(pw)  # rows recorded up to the tick that reports the first bump
+            p["plastic_unchanged_until_first_bump"] = bool(np.array_equal(pw[:until], np.broadcast_to(pw[0], pw[:until].shape)))
         if dur > 0:
             third = dur / 3
             first = np.sum(t[bumps] < third) / (third / 60)
@@ -435,6 +499,9 @@ def summarize(records: list, arena, exp: ClosedLoopExperiment) -> dict:
             out[f"{name}_red_zone_entries"] = ph[name]["red_zone_entries"]
             out[f"{name}_closest_to_red_wall_m"] = ph[name]["closest_to_red_wall_m"]
             out[f"{name}_color_avoidances"] = ph[name]["avoidances"]["color"]
+            out[f"{name}_place_avoidances"] = ph[name]["avoidances"]["place"]
+            if "blue_zone_entries" in ph[name]:
+                out[f"{name}_blue_zone_entries"] = ph[name]["blue_zone_entries"]
     return out
 
 
@@ -546,8 +613,11 @@ def summary_lines(run) -> list[str]:
                    f"{first}, {s['weight_end']:.3f} at its end")
     for name, p in s.get("phases", {}).items():
         a = p["avoidances"]
-        out.append(f"{name}: {a['vibration']} avoidances by vibration, {a['color']} by colour; "
-                   f"{p['red_zone_entries']} red-zone entries, {p['bumper_contacts']} bumper contacts")
+        place = f", {a['place']} by place" if a.get("place") else ""
+        blue = f", {p['blue_zone_entries']} blue-zone entries" if "blue_zone_entries" in p else ""
+        since = f" (from {p['scored_from_s']:g} s, when the cues went off)" if p.get("scored_from_s") else ""
+        out.append(f"{name}: {a['vibration']} avoidances by vibration, {a['color']} by colour{place}; "
+                   f"{p['red_zone_entries']} red-zone entries{blue}, {p['bumper_contacts']} bumper contacts{since}")
     if s.get("real_time_factor"):
         out.append(f"{s['real_time_factor']:.1f}x real time")
     return out
@@ -564,7 +634,8 @@ def headline(config: dict) -> list[str]:
         out += [p + "bumper_contacts_per_min_first_third", p + "bumper_contacts_per_min_last_third",
                 p + "weight_end"]
     for ph in fixed:
-        out += [f"phases.{ph}.red_zone_entries", f"phases.{ph}.avoidances.color"]
+        out += [f"phases.{ph}.red_zone_entries", f"phases.{ph}.avoidances.color", f"phases.{ph}.avoidances.place",
+                f"phases.{ph}.blue_zone_entries", f"phases.{ph}.time_to_first_red_zone_entry_s"]
     return out
 
 

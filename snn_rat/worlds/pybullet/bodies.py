@@ -26,6 +26,7 @@ class ArenaBodies:
     walls: list[int]
     wall_colors: list[str]
     bumpers: list[int] = field(default_factory=list)
+    faces: dict[str, int] = field(default_factory=dict)  # colour -> the body drawing the wall's faces of that colour
 
 
 @dataclass
@@ -77,15 +78,25 @@ def build_arena(client, arena: ArenaSpec, bumpers: bool) -> ArenaBodies:
             basePosition=[r * math.cos(beta), r * math.sin(beta), h / 2],
             baseOrientation=client.getQuaternionFromEuler([0, 0, beta]))
         walls.append(body)
+    faces = {}
     for color in dict.fromkeys(colors):
         verts, tris, normals = wall_mesh(arena, [k for k, c in enumerate(colors) if c == color])
         vis = client.createVisualShape(pb.GEOM_MESH, vertices=verts, indices=tris, normals=normals,
                                        rgbaColor=COLORS_RGBA[color])
-        client.createMultiBody(0, -1, vis)
-    bodies = ArenaBodies(floor=floor, walls=walls, wall_colors=colors)
+        faces[color] = client.createMultiBody(0, -1, vis)
+    bodies = ArenaBodies(floor=floor, walls=walls, wall_colors=colors, faces=faces)
     if bumpers:
         bodies.bumpers = add_bumpers(client, arena)
     return bodies
+
+
+def hide_cues(client, arena: ArenaSpec, bodies: ArenaBodies) -> None:
+    """Paint every coloured arc in the wall's own colour, as when the lights over the cue
+    cards go out: the camera sees a plain wall from the next frame on (the LiDAR never saw
+    colour)."""
+    for color, body in bodies.faces.items():
+        if color != arena.wall_color:
+            client.changeVisualShape(body, -1, rgbaColor=COLORS_RGBA[arena.wall_color])
 
 
 def wall_mesh(arena: ArenaSpec, segments: list[int]):

@@ -115,13 +115,21 @@ class RedZone:
     """The area where the bumpers of field ``bumper_field`` lie, grown by ``margin_m``.
 
     Entries into it are what an experiment counts, also in phases that remove the bars.
+    With ``arc`` (an index into the arena's ``arcs``) the zone keeps that shape but stands in
+    front of that arc instead: rotated about the centre by the arc's bearing less the
+    bumper field's (``blue_zone``: the place in front of a second cue that has no bars).
     """
 
     bumper_field: int = 0
     margin_m: float = 0.12  # about the robot's half-length: touching a bar counts as entering
+    arc: int = -1           # -1: where the bumper field lies
 
     def validate(self, check: Check) -> None:
         check.non_negative(self, "margin_m", "bumper_field")
+        check.that(self.arc >= -1, "arc", f"must be -1 (the bumpers' place) or an index into arcs (got {self.arc})")
+
+
+ZONES = ("red_zone", "blue_zone")  # the arena's zones; entries into each are counted
 
 
 def zone_frame(bf: BumperField, margin_m: float) -> tuple[float, float, float, float, float]:
@@ -160,13 +168,18 @@ class ArenaSpec:
     bumpers: tuple[BumperField, ...] = (BumperField(),)
     start: Start = field(default_factory=Start)
     red_zone: RedZone | None = field(default_factory=RedZone)
+    blue_zone: RedZone | None = None   # a second zone, e.g. in front of a second cue (``arc = 1``)
 
     def validate(self, check: Check) -> None:
         check.positive(self, "radius_m", "wall_thickness_m", "floor_friction")
-        if self.red_zone is not None:
-            check.that(self.red_zone.bumper_field < len(self.bumpers), "red_zone.bumper_field",
-                       f"names bumper field {self.red_zone.bumper_field}, but the arena has "
-                       f"{len(self.bumpers)}")
+        for name in ZONES:
+            z = getattr(self, name)
+            if z is None:
+                continue
+            check.that(z.bumper_field < len(self.bumpers), f"{name}.bumper_field",
+                       f"names bumper field {z.bumper_field}, but the arena has {len(self.bumpers)}")
+            check.that(z.arc < len(self.arcs), f"{name}.arc",
+                       f"names arc {z.arc}, but the arena has {len(self.arcs)}")
         check.that(self.wall_height_m >= 0.3, "wall_height_m",
                    f"must be >= 0.3 m so the LiDAR sees the wall (got {self.wall_height_m!r})")
         check.that(self.segments >= 48, "segments",
@@ -184,19 +197,47 @@ class ArenaSpec:
                    f"must leave room for the robot inside the wall (start is {r0:.2f} m from the "
                    f"centre, radius_m is {self.radius_m})")
 
-    def zone_polygon(self) -> list[tuple[float, float]]:
-        """Corners of the red zone (empty if the arena defines none)."""
-        if self.red_zone is None:
+    def zones(self) -> tuple[str, ...]:
+        """Names of the zones this arena defines, of :data:`ZONES`."""
+        return tuple(n for n in ZONES if getattr(self, n) is not None)
+
+    def _zone_frame(self, zone: str):
+        z = getattr(self, zone) if zone in ZONES else None
+        if z is None:
+            return None
+        bf = self.bumpers[z.bumper_field]
+        cx, cy, yaw, a, b = zone_frame(bf, z.margin_m)
+        if z.arc >= 0:
+            rot = math.radians(self.arcs[z.arc].center_deg - bf.center_deg)
+            c, s = math.cos(rot), math.sin(rot)
+            cx, cy, yaw = c * cx - s * cy, s * cx + c * cy, yaw + rot
+        return cx, cy, yaw, a, b
+
+    def zone_polygon(self, zone: str = "red_zone") -> list[tuple[float, float]]:
+        """Corners of a zone (empty if the arena defines none of that name)."""
+        fr = self._zone_frame(zone)
+        if fr is None:
             return []
-        cx, cy, yaw, a, b = zone_frame(self.bumpers[self.red_zone.bumper_field], self.red_zone.margin_m)
+        cx, cy, yaw, a, b = fr
         c, s = math.cos(yaw), math.sin(yaw)
         return [(cx + c * u - s * v, cy + s * u + c * v) for u, v in ((-a, -b), (a, -b), (a, b), (-a, b))]
 
-    def in_zone(self, x: float, y: float) -> bool:
-        """Whether the point ``(x, y)`` lies in the red zone."""
-        if self.red_zone is None:
+    def distance_to_zone(self, x: float, y: float, zone: str = "red_zone") -> float:
+        """Distance (m) from ``(x, y)`` to the zone's rectangle, 0 inside (inf: no such zone)."""
+        fr = self._zone_frame(zone)
+        if fr is None:
+            return math.inf
+        cx, cy, yaw, a, b = fr
+        c, s = math.cos(yaw), math.sin(yaw)
+        dx, dy = x - cx, y - cy
+        return math.hypot(max(abs(c * dx + s * dy) - a, 0.0), max(abs(-s * dx + c * dy) - b, 0.0))
+
+    def in_zone(self, x: float, y: float, zone: str = "red_zone") -> bool:
+        """Whether the point ``(x, y)`` lies in the zone (the red zone by default)."""
+        fr = self._zone_frame(zone)
+        if fr is None:
             return False
-        cx, cy, yaw, a, b = zone_frame(self.bumpers[self.red_zone.bumper_field], self.red_zone.margin_m)
+        cx, cy, yaw, a, b = fr
         c, s = math.cos(yaw), math.sin(yaw)
         dx, dy = x - cx, y - cy
         return abs(c * dx + s * dy) <= a and abs(-s * dx + c * dy) <= b

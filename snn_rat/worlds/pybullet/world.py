@@ -27,11 +27,11 @@ from pybullet_utils import bullet_client
 from ...core import seeding
 from ...core.timebase import ratio
 from ..observation import Observation, Pose, StepInfo, wrap_angle
-from .bodies import ArenaBodies, RobotBody, build_arena, link_pose, load_robot_body
+from .bodies import ArenaBodies, RobotBody, build_arena, hide_cues, link_pose, load_robot_body
 from .sensors import Camera, Imu, Lidar, Odometry
 from .spec import ArenaSpec, RobotSpec, load_arena, load_robot
 
-RESET_OPTIONS = ("bumpers", "start", "cue_offset_deg")
+RESET_OPTIONS = ("bumpers", "start", "cue_offset_deg", "cues_off_at_s")
 
 
 class World:
@@ -56,6 +56,7 @@ class World:
         self.bodies: ArenaBodies | None = None
         self.robot: RobotBody | None = None
         self.tick = 0
+        self._cues_off_at: float | None = None
         self._last: tuple[Observation, StepInfo] | None = None
         self._pending: tuple[Observation, StepInfo] | None = None
         # wall time spent in each part since the World was made (for benchmarks only;
@@ -93,7 +94,8 @@ class World:
         ``bumpers_enabled``, which is how a task places or removes its props; ``start``
         (a :class:`Pose`) overrides the arena's start pose; ``cue_offset_deg`` rotates every
         coloured arc of the wall by that angle (counter-clockwise), as a cue card is turned
-        between sessions.
+        between sessions; ``cues_off_at_s`` paints every coloured arc white (the wall's
+        colour) from that time of the phase on, the camera frame taken then included.
         """
         options = dict(options or {})
         unknown = sorted(set(options) - set(RESET_OPTIONS))
@@ -115,6 +117,13 @@ class World:
         if offset:
             arena = replace(arena, arcs=tuple(replace(a, center_deg=a.center_deg + offset) for a in arena.arcs))
         self.bodies = build_arena(c, arena, with_bumpers)
+        off = options.get("cues_off_at_s")
+        if off is not None and not (math.isfinite(float(off)) and float(off) >= 0):
+            raise ValueError(f"reset option cues_off_at_s must be a time >= 0 s (got {off!r})")
+        self._cues_off_at = None if off is None else float(off)
+        self._arena_now = arena
+        if self._cues_off_at is not None and self._cues_off_at <= 0:
+            self._hide_cues()
         s = self.arena.start
         start = start or Pose(s.x_m, s.y_m, math.radians(s.yaw_deg))
         self.robot = load_robot_body(c, self.urdf, spec, start.x, start.y, start.yaw)
@@ -216,6 +225,8 @@ class World:
         # encoders read at the control rate; heading from the gyro samples of this tick
         self.odometry.update(*self._wheel_angles(), gyro_dtheta=self.imu.pending_yaw_change())
         self.tick += 1
+        if self._cues_off_at is not None and self.t >= self._cues_off_at - 1e-9:
+            self._hide_cues()
         c1 = clock()
         self._last = self._observe(lidar=self.tick % self.lidar_every == 0,
                                    camera=self.tick % self.camera_every == 0,
@@ -224,6 +235,10 @@ class World:
         if self.gui:
             time.sleep(self.control_period_s)  # pace the window for a person; never in DIRECT
         return self._last
+
+    def _hide_cues(self) -> None:
+        hide_cues(self.client, self._arena_now, self.bodies)
+        self._cues_off_at = None
 
     # ------------------------------------------------------------------ reading
 

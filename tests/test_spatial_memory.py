@@ -1,0 +1,118 @@
+"""The spatial-memory pieces: the cause of an avoidance by delivered charge, the blue zone,
+the cues going off mid-phase, lesions, and their bad inputs."""
+
+import math
+
+import numpy as np
+import pytest
+
+from snn_rat.control.avoidance import AvoidanceController, attribute
+from snn_rat.control.behaviour import BehaviourSpec
+from snn_rat.core.config import ConfigError
+from snn_rat.experiment import load_experiment
+from snn_rat.model.circuit import load_circuit
+from snn_rat.tasks.closed_loop import lesioned, phase_weights
+from snn_rat.worlds.pybullet.spec import load_arena
+
+
+def test_cause_is_vibration_first_then_the_larger_charge():
+    idx = {"vibration": (0,), "color": (1,), "place": (2, 3)}
+    w = np.array([1.5, 0.9, 1.4, 0.05, 0.0])
+    assert attribute(np.array([1, 5, 5, 0, 1]), w, idx) == "vibration"
+    assert attribute(np.array([0, 1, 1, 0, 1]), w, idx) == "place"      # 1.4 > 0.9
+    assert attribute(np.array([0, 2, 1, 0, 1]), w, idx) == "color"      # 1.8 > 1.4
+    assert attribute(np.array([0, 0, 0, 9, 1]), w, idx) == "place"      # 0.45 > 0
+    assert attribute(np.array([0, 0, 0, 0, 1]), w, idx) == "other"
+
+
+def test_controller_reads_the_weights_onto_motion_from_the_circuit():
+    c = load_circuit("spatial_memory")
+    ctl = AvoidanceController.for_circuit(c, "motion", {}, spec=BehaviourSpec(), cruise_m_s=0.2,
+                                          wheel_separation_m=0.2)
+    pw = np.arange(len(c.plastic), dtype=float)
+    w = ctl.weights_in(pw)
+    assert w[c.index("vibration")] == 1.5
+    for j, lab in enumerate(c.plastic_labels()):
+        assert w[c.index(lab.split("->")[0])] == j
+    assert w[c.index("grid_1")] == 0.0
+
+
+def test_blue_zone_stands_in_front_of_the_blue_arc_with_the_red_zones_shape():
+    a = load_arena("two_cues")
+    assert a.zones() == ("red_zone", "blue_zone")
+    red, blue = np.array(a.zone_polygon("red_zone")), np.array(a.zone_polygon("blue_zone"))
+    np.testing.assert_allclose(np.sort(blue[:, 0]), np.sort(-red[:, 0]), atol=1e-12)
+    np.testing.assert_allclose(np.sort(blue[:, 1]), np.sort(red[:, 1]), atol=1e-12)
+    assert a.in_zone(-0.7, 0.0, "blue_zone") and not a.in_zone(-0.7, 0.0)
+    assert a.distance_to_zone(0.0, 0.0) == pytest.approx(0.31) and a.distance_to_zone(0.7, 0.0) == 0.0
+    assert load_arena("open_field").zones() == ("red_zone",)
+
+
+def test_a_zone_on_an_arc_that_does_not_exist_names_the_key():
+    with pytest.raises(ConfigError, match="blue_zone.arc"):
+        load_arena("two_cues", ("arena.blue_zone.arc=5",))
+
+
+def test_cues_go_off_at_the_time_asked_and_the_camera_sees_white():
+    from snn_rat.perception.color import color_mask
+
+    def color_fraction(img, c):
+        return float(color_mask(img, c).mean())
+    from snn_rat.worlds.pybullet.world import World
+
+    with World("two_cues") as w:
+        obs, _ = w.reset(0, {"bumpers": False, "cues_off_at_s": 0.2})
+        seen = [color_fraction(obs.camera.image, "red")]
+        for _ in range(6):
+            obs, _ = w.step(0.0, 0.0)
+            seen.append(color_fraction(obs.camera.image, "red"))
+        assert seen[0] > 0.2 and seen[3] > 0.2          # t = 0, 0.15 s: the red arc in front
+        assert seen[4] == 0.0 and seen[6] == 0.0        # from t = 0.2 s: a white wall
+        with pytest.raises(ValueError, match="cues_off_at_s"):
+            w.reset(0, {"cues_off_at_s": -1.0})
+
+
+def test_lesion_puts_the_named_plastic_synapses_back_at_their_initial_weights():
+    cfg, _, _ = load_experiment("spatial_memory")
+    c = load_circuit("spatial_memory")
+    learned = np.array(c.initial_weights()) + 0.5
+    w = phase_weights(cfg.phases["place_lesion"], c, learned)
+    init = c.initial_weights()
+    hit = lesioned(c, ("place->motion",))
+    assert [c.synapses[k].pre for k in hit] == [f"place_{j}" for j in range(8)]
+    for k in range(len(init)):
+        assert w[k] == (init[k] if k in hit else learned[k])
+    assert phase_weights(cfg.phases["intact"], c, learned).tolist() == learned.tolist()
+
+
+@pytest.mark.parametrize("override, key", [
+    ("phases.place_lesion.lesion=['hippocampus->motion']", "phases.place_lesion.lesion[0]"),
+    ("phases.place_lesion.lesion=['place']", "lesion[0]"),
+    ("phases.cue_hidden.cue_off_after_s=500", "cue_off_after_s"),
+    ("phases.cue_hidden.cue_off_after_s=-1", "cue_off_after_s"),
+])
+def test_bad_spatial_memory_phase_keys_name_the_file_and_key(override, key):
+    with pytest.raises(ConfigError) as e:
+        load_experiment("spatial_memory", (override,))
+    assert key in str(e.value) and "spatial_memory.toml" in str(e.value)
+
+
+def test_spatial_memory_circuit_has_one_field_per_place_cell_in_the_rate_model():
+    """The grid sets of the bindings put exactly one firing centre of all three lattices on
+    each place cell's centre inside the arena (the rate model of eq. 1-3, 7)."""
+    from scipy import ndimage
+
+    from snn_rat.interface.bindings import load_bindings
+    from snn_rat.spatial.grid import GridCell, grid_rate
+
+    c, b = load_circuit("spatial_memory"), load_bindings("spatial_memory")
+    xs = np.linspace(-1.25, 1.25, 201)
+    X, Y = np.meshgrid(xs, xs)
+    P = np.stack([X, Y], -1)
+    inside = X ** 2 + Y ** 2 < 1.2 ** 2
+    for j in range(8):
+        pre = [s.pre for s in c.synapses if s.post == f"place_{j}"]
+        assert len(pre) == 3
+        tot = sum(grid_rate(P, GridCell.from_vector([v if i != 1 else math.radians(v) for i, v in
+                                                     enumerate(b.inputs[g].grid)])) for g in pre) / 3
+        assert ndimage.label((tot > 0.67) & inside)[1] == 1, f"place_{j}"
