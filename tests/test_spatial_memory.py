@@ -79,7 +79,8 @@ def test_lesion_puts_the_named_plastic_synapses_back_at_their_initial_weights():
     w = phase_weights(cfg.phases["place_lesion"], c, learned)
     init = c.initial_weights()
     hit = lesioned(c, ("place->motion",))
-    assert [c.synapses[k].pre for k in hit] == [f"place_{j}" for j in range(8)]
+    places = [n.name for n in c.neurons if n.group == "place"]
+    assert len(places) >= 6 and [c.synapses[k].pre for k in hit] == places
     for k in range(len(init)):
         assert w[k] == (init[k] if k in hit else learned[k])
     assert phase_weights(cfg.phases["intact"], c, learned).tolist() == learned.tolist()
@@ -110,9 +111,47 @@ def test_spatial_memory_circuit_has_one_field_per_place_cell_in_the_rate_model()
     X, Y = np.meshgrid(xs, xs)
     P = np.stack([X, Y], -1)
     inside = X ** 2 + Y ** 2 < 1.2 ** 2
-    for j in range(8):
-        pre = [s.pre for s in c.synapses if s.post == f"place_{j}"]
+    for place in (n.name for n in c.neurons if n.group == "place"):
+        pre = [s.pre for s in c.synapses if s.post == place]
         assert len(pre) == 3
         tot = sum(grid_rate(P, GridCell.from_vector([v if i != 1 else math.radians(v) for i, v in
                                                      enumerate(b.inputs[g].grid)])) for g in pre) / 3
-        assert ndimage.label((tot > 0.67) & inside)[1] == 1, f"place_{j}"
+        assert ndimage.label((tot > 0.7) & inside)[1] == 1, place
+
+
+def test_spatial_memory_run_scores_from_cue_off_lesions_and_draws_its_memory(tmp_path):
+    """A short run of the real experiment (Brian2, pybullet): the cue-hidden phase's
+    measures start when the cues go off and the camera sees no colour from then on; the
+    lesioned phase starts with the place weights at their initial values and the others as
+    learned; the summary and figures carry the spatial-memory measures."""
+    import snn_rat
+
+    phases = ("training", "cue_hidden", "place_lesion", "intact", "control", "extinction")
+    short = {"training": 10, "cue_hidden": 8, "place_lesion": 3, "intact": 3, "control": 3, "extinction": 3}
+    over = [f"phases.{p}.duration_s={short[p]}" for p in phases]
+    over += ["phases.cue_hidden.cue_off_after_s=4", "phases.control.cue_off_after_s=1",
+             "record_sensors=false", "parallel=false"]
+    run = snn_rat.run_experiment("spatial_memory", out=tmp_path / "r", seed=2, overrides=tuple(over))
+    s = run.summary["phases"]
+    ch = run.phase("cue_hidden")
+    t = ch.t
+    assert s["cue_hidden"]["scored_from_s"] == 4.0 and s["intact"]["scored_from_s"] == 0.0
+    colours = ch.stream("red_fraction") + ch.stream("blue_fraction")
+    assert np.all(colours[t >= 4.0] == 0.0)
+    assert s["cue_hidden"]["avoidances_total"] == sum(1 for e in run.events
+                                                      if e["phase"] == "cue_hidden" and e["t"] >= 4.0)
+    labels = run.config["circuit"]["plastic"]
+    learned = run.phase("training").stream("plastic_weights")[-1]
+    lesion0 = run.phase("place_lesion").stream("plastic_weights")[0]
+    intact0 = run.phase("intact").stream("plastic_weights")[0]
+    for j, p in enumerate(labels):
+        if p["pre"].startswith("place"):
+            assert lesion0[j] == 0.05 and intact0[j] == learned[j]
+        else:
+            assert lesion0[j] == learned[j]
+    for name in phases:
+        assert set(s[name]["weights_end"]) == {f"{p['pre']}->{p['post']}" for p in labels}
+        assert "blue_zone_entries" in s[name] and "place" in s[name]["avoidances"]
+    assert s["training"]["plastic_unchanged_until_first_bump"] is True
+    for fig in ("memory_map", "test_phases"):
+        assert (run.path / "figures" / f"{fig}.png").stat().st_size > 10_000

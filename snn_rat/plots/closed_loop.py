@@ -41,7 +41,10 @@ def plot_trajectory(run: Run, phase: str, ax=None, title: str | None = None):
     ax = ax or plt.subplots(figsize=(5, 5))[1]
     arena = run_arena(run)
     d = run.phase(phase)
-    draw_arena(ax, arena, bumpers=bool(run.phase_config(phase).get("bumpers", True)))
+    start = None
+    if run.phase_config(phase).get("start") == "random" and len(d.t):
+        start = (float(d.stream("x")[0]), float(d.stream("y")[0]), float(d.stream("yaw")[0]))
+    draw_arena(ax, arena, bumpers=bool(run.phase_config(phase).get("bumpers", True)), start=start)
     _zone(ax, arena)
     t0 = float(run.phase_config(phase).get("cue_off_after_s") or 0.0)
     x, y, t = d.stream("x"), d.stream("y"), d.t
@@ -54,9 +57,9 @@ def plot_trajectory(run: Run, phase: str, ax=None, title: str | None = None):
     for cause, style in CAUSE_STYLE.items():
         ev = [e for e in run.events if e["phase"] == phase and e["cause"] == cause and e["t"] >= t0 - 1e-9]
         if ev:
-            ax.scatter([e["x"] for e in ev], [e["y"] for e in ev], s=40, zorder=5, edgecolors="k",
-                       linewidths=0.5, marker=style["marker"], color=style["color"],
-                       label=f"{style['label']} ({len(ev)})")
+            edge = {} if style["marker"] == "x" else {"edgecolors": "k", "linewidths": 0.5}  # "x" is unfilled
+            ax.scatter([e["x"] for e in ev], [e["y"] for e in ev], s=40, zorder=5, marker=style["marker"],
+                       color=style["color"], label=f"{style['label']} ({len(ev)})", **edge)
     s = run.summary.get("phases", {}).get(phase, {})
     blue = f", {s['blue_zone_entries']} blue-zone" if "blue_zone_entries" in s else ""
     ax.set_title(title or f"{phase}: {s.get('red_zone_entries', '?')} red-zone entries{blue}, "
@@ -71,7 +74,7 @@ def plot_trajectories(run: Run, fig=None):
     axs = np.atleast_1d(fig.subplots(1, len(phases)))
     for ax, ph in zip(axs, phases):
         plot_trajectory(run, ph, ax)
-    fig.suptitle("Trajectory per phase (each starts at the centre)")
+    fig.suptitle("Trajectory per phase (from the arena's start pose, or a random one where the phase says so)")
     fig.tight_layout()
     return fig
 

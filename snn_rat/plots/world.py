@@ -42,8 +42,9 @@ def color_rgb(name: str):
     return (0.35, 0.35, 0.35) if name == "white" else (r, g, b)
 
 
-def draw_arena(ax, arena: ArenaSpec, bumpers: bool = True) -> None:
-    """Walls in their colours, bumper bars, the start pose."""
+def draw_arena(ax, arena: ArenaSpec, bumpers: bool = True, start: tuple[float, float, float] | None = None) -> None:
+    """Walls in their colours, bumper bars, the start pose (the arena's, or ``start``:
+    ``(x, y, yaw)`` in m, m, rad)."""
     n = arena.segments
     segs, cols = [], []
     for k, color in enumerate(arena.segment_colors()):
@@ -60,8 +61,8 @@ def draw_arena(ax, arena: ArenaSpec, bumpers: bool = True) -> None:
                                      edgecolor="k", lw=0.5, zorder=2,
                                      label="road bumpers" if i == 0 and j == 0 else None))
     s = arena.start
-    ax.plot(s.x_m, s.y_m, marker=(3, 0, s.yaw_deg - 90), ms=11, color="k", ls="none",
-            label="start", zorder=5)
+    x0, y0, yaw0 = (s.x_m, s.y_m, s.yaw_deg) if start is None else (start[0], start[1], math.degrees(start[2]))
+    ax.plot(x0, y0, marker=(3, 0, yaw0 - 90), ms=11, color="k", ls="none", label="start", zorder=5)
     lim = arena.radius_m * 1.08
     ax.set_xlim(-lim, lim)
     ax.set_ylim(-lim, lim)
