@@ -74,6 +74,24 @@ class Agreement:
         return (self.n_other - self.n_reference) / self.n_reference
 
 
+def nearest_distance(reference: np.ndarray, other: np.ndarray) -> np.ndarray:
+    """For each time of ``reference``, the distance (s) to the nearest time of ``other``
+    (both sorted; ``other`` not empty)."""
+    pos = np.searchsorted(other, reference)
+    after = np.abs(other[np.minimum(pos, len(other) - 1)] - reference)
+    before = np.abs(other[np.maximum(pos - 1, 0)] - reference)
+    return np.minimum(after, before)
+
+
+def matched_share(reference: np.ndarray, other: np.ndarray, tolerance_s: float) -> float:
+    """The share of ``reference``'s spike times with a time of ``other`` within
+    ``tolerance_s`` (1 when both are empty, 0 when only one is)."""
+    a, b = np.sort(reference), np.sort(other)
+    if len(a) == 0 or len(b) == 0:
+        return 1.0 if len(a) == len(b) else 0.0
+    return float(np.mean(nearest_distance(a, b) <= tolerance_s + 1e-9))
+
+
 def agreement(reference: SpikeTrains, other: SpikeTrains, index: int, name: str, dt_s: float,
               tolerance_s: float = 1e-3) -> Agreement:
     """How well ``other``'s spikes of neuron ``index`` follow ``reference``'s: each
@@ -83,9 +101,6 @@ def agreement(reference: SpikeTrains, other: SpikeTrains, index: int, name: str,
     if len(a) == 0 or len(b) == 0:
         share = 1.0 if len(a) == len(b) else 0.0
         return Agreement(name, len(a), len(b), share, share, tolerance_s)
-    pos = np.searchsorted(b, a)
-    after = np.abs(b[np.minimum(pos, len(b) - 1)] - a)
-    before = np.abs(b[np.maximum(pos - 1, 0)] - a)
-    near = np.minimum(after, before)
+    near = nearest_distance(a, b)
     return Agreement(name, len(a), len(b), float(np.mean(near <= tolerance_s + 1e-9)),
                      float(np.mean(near < 0.5 * dt_s)), tolerance_s)

@@ -24,6 +24,8 @@ import numpy as np
 import snntorch as snn
 import torch
 
+from .replay import matched_share
+
 
 def _topological(graph) -> list[str]:
     preds: dict[str, list[str]] = {k: [] for k in graph.nodes}
@@ -123,13 +125,8 @@ def raster_from_trains(trains: list[np.ndarray], dt: float, n_steps: int) -> np.
 
 def compare(brian_times: np.ndarray, other_times: np.ndarray, tol_s: float = 0.002) -> dict:
     """Spike counts and the fraction of Brian2's spikes with a match within ``tol_s``."""
-    a, b = np.sort(brian_times), np.sort(other_times)
-    if a.size and b.size:
-        j = np.clip(np.searchsorted(b, a), 1, b.size - 1) if b.size > 1 else np.zeros(a.size, int)
-        near = np.minimum(np.abs(a - b[j]), np.abs(a - b[np.maximum(j - 1, 0)]))
-        matched = float(np.mean(near <= tol_s + 1e-9))
-    else:
-        matched = 1.0 if a.size == b.size == 0 else 0.0
+    a, b = np.asarray(brian_times), np.asarray(other_times)
+    matched = matched_share(a, b, tol_s)
     return {"brian2_spikes": int(a.size), "replay_spikes": int(b.size),
             "count_ratio": (b.size / a.size) if a.size else math.nan, "matched_within_tol": matched,
             "tol_s": tol_s}
