@@ -4,8 +4,10 @@ earlier name): phases of the circuit driving the robot, one after another.
 Each phase starts the robot at the arena's start pose and says which props stand
 (``bumpers``), whether the vibration inputs are on, whether plasticity is on, and which
 weights it starts from: ``initial`` (the circuit file's) or ``learned`` (where the last
-phase that learned left them), optionally quantised to ``weight_bits`` as a chip stores
-them.  Phases sharing a ``streams`` name draw the same noise.  The paper's experiment
+phase that learned left them, with the synapses its ``lesion`` names back at their
+initial weights), optionally quantised to ``weight_bits`` as a chip stores them.  A phase
+may start at a random pose (``start``), turn the cue arcs (``cue_offset_deg``) or paint
+them white from ``cue_off_after_s`` on, from when its measures count.  Phases sharing a ``streams`` name draw the same noise.  The paper's experiment
 (``experiments/associative_learning.toml``) is training, test and control; the paper's
 avoidance figure is one phase with bumpers and no learning.
 
@@ -74,6 +76,9 @@ class PhaseSpec:
         for i, item in enumerate(self.lesion):
             check.that(item.count("->") == 1 and all(item.split("->")), f"lesion[{i}]",
                        f"must be 'PRE->POST', neuron or population names (got {item!r})")
+        check.that(not self.lesion or self.weight == "learned", "lesion",
+                   f"puts learned synapses back at their initial weights, so it needs weight = 'learned' "
+                   f"(got weight = {self.weight!r})")
         check.that(self.start in STARTS, "start", f"must be one of {STARTS} (got {self.start!r})")
         check.that(self.weight_bits == 0 or MIN_BITS <= self.weight_bits <= MAX_BITS, "weight_bits",
                    f"must be 0 (float) or {MIN_BITS}-{MAX_BITS} (got {self.weight_bits})")

@@ -14,7 +14,10 @@ rates changed; every event, trajectory, weight and the vibration, colour and mot
 stayed bit for bit the same, checked when re-made).  Re-made when the rate code began to
 aim each threshold crossing half a step after the period (every spike train of a driven
 neuron, and so the behaviour, changed) and a phase's record began to keep the IMU samples
-of the step after its last tick.
+of the step after its last tick.  Re-made when the summary gained the spatial-memory
+measures (place avoidances, scored_from_s, time to the first red-zone entry, weights_end):
+every array, event and earlier summary value stayed bit for bit the same, checked when
+re-made; only keys were added.
 """
 
 from __future__ import annotations
