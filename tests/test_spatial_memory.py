@@ -131,7 +131,8 @@ def test_spatial_memory_run_scores_from_cue_off_lesions_and_draws_its_memory(tmp
     over = [f"phases.{p}.duration_s={short[p]}" for p in phases]
     over += ["phases.cue_hidden.cue_off_after_s=4", "phases.control.cue_off_after_s=1",
              "record_sensors=false", "parallel=false"]
-    run = snn_rat.run_experiment("spatial_memory", out=tmp_path / "r", seed=2, overrides=tuple(over))
+    run = snn_rat.run_experiment("spatial_memory", out=tmp_path / "r", seed=2, overrides=tuple(over),
+                                 figures=False)
     s = run.summary["phases"]
     ch = run.phase("cue_hidden")
     t = ch.t
@@ -153,5 +154,9 @@ def test_spatial_memory_run_scores_from_cue_off_lesions_and_draws_its_memory(tmp
         assert set(s[name]["weights_end"]) == {f"{p['pre']}->{p['post']}" for p in labels}
         assert "blue_zone_entries" in s[name] and "place" in s[name]["avoidances"]
     assert s["training"]["plastic_unchanged_until_first_bump"] is True
-    for fig in ("memory_map", "test_phases"):
-        assert (run.path / "figures" / f"{fig}.png").stat().st_size > 10_000
+    from snn_rat.plots.closed_loop import plot_memory_map, plot_test_phases
+
+    ax = plot_memory_map(run)
+    assert len(ax.collections) > 8 and "Spatial memory after training" in ax.get_title()
+    fig = plot_test_phases(run)
+    assert [a.get_title().split(" (")[0] for a in fig.axes] == ["cue_hidden", "place_lesion", "intact", "control"]
