@@ -37,6 +37,17 @@ def test_controller_reads_the_weights_onto_motion_from_the_circuit():
     assert w[c.index("grid_1")] == 0.0
 
 
+def test_zone_entries_count_crossings_from_t0_not_a_stay_under_way():
+    from snn_rat.tasks.closed_loop import entries_from
+
+    t = np.arange(10) * 1.0
+    inside = np.array([1, 1, 0, 0, 1, 1, 0, 0, 0, 1], dtype=bool)
+    assert entries_from(inside, t) == 2            # starting inside is not an entry
+    assert entries_from(inside, t, 5.0) == 1       # inside at t0 = 5 s: only the entry at 9 s
+    assert entries_from(inside, t, 2.0) == 2
+    assert entries_from(inside, t, 20.0) == 0
+
+
 def test_blue_zone_stands_in_front_of_the_blue_arc_with_the_red_zones_shape():
     a = load_arena("two_cues")
     assert a.zones() == ("red_zone", "blue_zone")
@@ -68,8 +79,11 @@ def test_cues_go_off_at_the_time_asked_and_the_camera_sees_white():
             seen.append(color_fraction(obs.camera.image, "red"))
         assert seen[0] > 0.2 and seen[3] > 0.2          # t = 0, 0.15 s: the red arc in front
         assert seen[4] == 0.0 and seen[6] == 0.0        # from t = 0.2 s: a white wall
-        with pytest.raises(ValueError, match="cues_off_at_s"):
-            w.reset(0, {"cues_off_at_s": -1.0})
+        for bad in (-1.0, "abc", True, float("nan")):
+            with pytest.raises(ValueError, match="cues_off_at_s"):
+                w.reset(0, {"cues_off_at_s": bad})
+        obs, _ = w.step(0.0, 0.0)  # a refused reset leaves the world as it was
+        assert obs.t == pytest.approx(0.35)
 
 
 def test_lesion_puts_the_named_plastic_synapses_back_at_their_initial_weights():
@@ -91,6 +105,7 @@ def test_lesion_puts_the_named_plastic_synapses_back_at_their_initial_weights():
     ("phases.place_lesion.lesion=['place']", "lesion[0]"),
     ("phases.cue_hidden.cue_off_after_s=500", "cue_off_after_s"),
     ("phases.cue_hidden.cue_off_after_s=-1", "cue_off_after_s"),
+    ("phases.cue_hidden.cue_off_after_s=20.05", "phases.cue_hidden.cue_off_after_s"),
 ])
 def test_bad_spatial_memory_phase_keys_name_the_file_and_key(override, key):
     with pytest.raises(ConfigError) as e:
@@ -139,10 +154,12 @@ def test_spatial_memory_run_scores_from_cue_off_lesions_and_draws_its_memory(tmp
     assert s["cue_hidden"]["scored_from_s"] == 4.0 and s["intact"]["scored_from_s"] == 0.0
     colours = ch.stream("red_fraction") + ch.stream("blue_fraction")
     assert np.all(colours[t >= 4.0] == 0.0)
+    # onsets from the first tick driven by what the sensors read once the cues were off
     assert s["cue_hidden"]["avoidances_total"] == sum(1 for e in run.events
-                                                      if e["phase"] == "cue_hidden" and e["t"] >= 4.0)
+                                                      if e["phase"] == "cue_hidden" and e["t"] >= 4.05 - 1e-9)
     labels = run.config["circuit"]["plastic"]
-    learned = run.phase("training").stream("plastic_weights")[-1]
+    ends = s["training"]["weights_end"]
+    learned = [ends[f"{p['pre']}->{p['post']}"] for p in labels]
     lesion0 = run.phase("place_lesion").stream("plastic_weights")[0]
     intact0 = run.phase("intact").stream("plastic_weights")[0]
     for j, p in enumerate(labels):

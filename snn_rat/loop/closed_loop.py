@@ -179,7 +179,7 @@ class ClosedLoop:
                          spike_i=spikes.i[keep], spike_t=spikes.t[keep], events=events, wall_s=wall,
                          timing=timing, complete=complete, names=self.names,
                          plastic_labels=tuple(self.plastic_labels), colors=self.colors, period_s=self.T,
-                         sensors=sensors)
+                         sensors=sensors, plastic_end=np.array(self.backend.plastic_weights(), dtype=float))
 
     # ------------------------------------------------------------------ the tick
 

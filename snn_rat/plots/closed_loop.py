@@ -55,7 +55,8 @@ def plot_trajectory(run: Run, phase: str, ax=None, title: str | None = None):
     else:
         ax.plot(x, y, color="k", lw=0.7, label="path (true)")
     for cause, style in CAUSE_STYLE.items():
-        ev = [e for e in run.events if e["phase"] == phase and e["cause"] == cause and e["t"] >= t0 - 1e-9]
+        first = t0 + (float(t[1] - t[0]) if t0 > 0 and len(t) > 1 else 0.0)  # the onsets the summary counts
+        ev = [e for e in run.events if e["phase"] == phase and e["cause"] == cause and e["t"] >= first - 1e-9]
         if ev:
             edge = {} if style["marker"] == "x" else {"edgecolors": "k", "linewidths": 0.5}  # "x" is unfilled
             ax.scatter([e["x"] for e in ev], [e["y"] for e in ev], s=40, zorder=5, marker=style["marker"],
@@ -269,7 +270,10 @@ def plot_memory_map(run: Run, ax=None):
     if not rows or not learn:
         ax.set_title("no plastic place -> motion synapse in this circuit", fontsize=9)
         return ax
-    w_end = run.phase(learn[0]).stream("plastic_weights")[-1]
+    ends = run.summary.get("phases", {}).get(learn[0], {}).get("weights_end", {})
+    labels = [f"{p['pre']}->{p['post']}" for p in plastic]
+    w_end = (np.array([ends[k] for k in labels]) if all(k in ends for k in labels)
+             else run.phase(learn[0]).stream("plastic_weights")[-1])
     w_top = max(p["w_max"] for _, p in rows.values())
     norm = mcolors.Normalize(0.0, w_top)
     cmap = plt.get_cmap("viridis")

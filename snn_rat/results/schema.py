@@ -113,6 +113,7 @@ class PhaseData:
     colors: tuple[str, ...] = ()
     period_s: float = 0.0  # the control period: tick k is at k * period_s
     sensors: dict[str, np.ndarray] = field(default_factory=dict)  # record_sensors: SENSOR_STREAMS' arrays
+    plastic_end: np.ndarray = field(default_factory=lambda: np.zeros(0))  # the plastic weights after the last tick (what a next phase is handed)
 
     @property
     def duration_s(self) -> float:

@@ -162,6 +162,10 @@ def resolve_files(exp: ClosedLoopExperiment, overrides: tuple[str, ...] = ()) ->
         raise ConfigError("experiment", "behaviour.backup_speed_m_s",
                           f"must not exceed robot.max_wheel_speed_m_s={robot.max_wheel_speed_m_s}")
     for name, p in exp.phases.items():
+        if p.cue_off_after_s is not None and not is_multiple(p.cue_off_after_s, robot.camera.period_s):
+            raise ConfigError("experiment", f"phases.{name}.cue_off_after_s",
+                              f"must be a whole number of camera periods ({robot.camera.period_s} s), so that "
+                              f"the frame taken then shows the white wall (got {p.cue_off_after_s})")
         for i, item in enumerate(p.lesion):
             if not lesioned(circuit, (item,)):
                 raise ConfigError("experiment", f"phases.{name}.lesion[{i}]",
@@ -446,7 +450,9 @@ def summarize(records: list, arena, exp: ClosedLoopExperiment) -> dict:
         t0 = spec.scored_from_s if spec is not None else 0.0
         scored = t >= t0 - 1e-9
         ts = t[scored]
-        events = [ev for ev in rec.events if ev["t"] >= t0 - 1e-9]
+        # an onset at tick k comes from the spikes of [t_{k-1}, t_k): the first one driven by
+        # what the sensors read from t0 on is at t0 + T
+        events = [ev for ev in rec.events if ev["t"] >= (t0 + rec.period_s if t0 > 0 else 0.0) - 1e-9]
         causes = {"vibration": 0, "color": 0, "place": 0, "other": 0}
         for ev in events:
             causes[ev["cause"]] = causes.get(ev["cause"], 0) + 1
@@ -454,29 +460,30 @@ def summarize(records: list, arena, exp: ClosedLoopExperiment) -> dict:
         dist = distance_to_arc(tk["x"][scored], tk["y"][scored], arena) if len(ts) else np.array([np.inf])
         pw = tk["plastic_weights"]
         w = pw[:, 0] if pw.shape[1] else np.zeros(0)
+        w_last = rec.plastic_end if len(rec.plastic_end) else (pw[-1] if len(pw) else np.zeros(0))
         pos_err, head_err = pose_errors(tk["x"], tk["y"], tk["yaw"], tk["pose_x"], tk["pose_y"], tk["pose_yaw"])
-        in_red = tk["in_zone"][scored].astype(bool)
+        in_red = tk["in_zone"].astype(bool)
         p = {"duration_s": dur, "complete": rec.complete, "scored_from_s": t0,
              "localisation": error_summary(pos_err, head_err),
              "avoidances": causes, "avoidances_total": len(events),
              "bumper_contacts": int(bumps.size),
-             "red_zone_entries": zone_entries(in_red, ts),
+             "red_zone_entries": entries_from(in_red, t, t0),
              "closest_to_red_wall_m": float(np.min(dist)),
              "weight_start": float(w[0]) if len(w) else None,
-             "weight_end": float(w[-1]) if len(w) else None,
-             "plastic_weights_end": {lab: float(pw[-1, j]) for j, lab in enumerate(rec.plastic_labels)} if len(pw) else {},
+             "weight_end": float(w_last[0]) if len(w_last) else None,
+             "plastic_weights_end": {lab: float(w_last[j]) for j, lab in enumerate(rec.plastic_labels)} if len(w_last) else {},
              "spikes": {n: int(np.sum(rec.spike_i == i)) for i, n in enumerate(rec.names)},
              "real_time_factor": dur / rec.wall_s if rec.wall_s > 0 else None,
              "wall_s": rec.wall_s}
         p["weights_end"] = p["plastic_weights_end"]
-        first = np.flatnonzero(in_red)
-        p["time_to_first_red_zone_entry_s"] = float(ts[first[0]] - t0) if first.size else float(dur - t0)
-        p["first_red_zone_entry_censored"] = not first.size  # no entry: the time above is the phase's scored length
+        first = [i for i in onsets(in_red) if i > 0 and t[i] >= t0 - 1e-9]
+        p["time_to_first_red_zone_entry_s"] = float(t[first[0]] - t0) if first else max(0.0, float(dur - t0))
+        p["first_red_zone_entry_censored"] = not first  # no entry: the time above is the phase's scored length
         if "in_blue_zone" in tk:
-            p["blue_zone_entries"] = zone_entries(tk["in_blue_zone"][scored].astype(bool), ts)
+            p["blue_zone_entries"] = entries_from(tk["in_blue_zone"].astype(bool), t, t0)
         d_place = [arena.distance_to_zone(ev["x"], ev["y"]) for ev in events if ev["cause"] == "place"]
         p["place_onset_to_red_zone_m"] = float(np.median(d_place)) if d_place else None
-        if len(pw) and spec is not None and spec.plasticity:
+        if len(pw) and spec is not None and spec.plasticity and spec.bumpers:
             until = bumps[0] + 1 if bumps.size else len(pw)  # rows recorded up to the tick that reports the first bump
             p["plastic_unchanged_until_first_bump"] = bool(np.array_equal(pw[:until], np.broadcast_to(pw[0], pw[:until].shape)))
         if dur > 0:
@@ -508,6 +515,21 @@ def summarize(records: list, arena, exp: ClosedLoopExperiment) -> dict:
             if "blue_zone_entries" in ph[name]:
                 out[f"{name}_blue_zone_entries"] = ph[name]["blue_zone_entries"]
     return out
+
+
+def entries_from(in_zone: np.ndarray, t: np.ndarray, t0: float = 0.0) -> int:
+    """Entries into a zone from ``t0`` on: crossings from outside to inside (re-entries
+    within 1 s of leaving count once, :func:`~snn_rat.analysis.behaviour.zone_entries`); a
+    robot already inside at the phase's first tick or at ``t0`` has not entered."""
+    f = np.asarray(in_zone, dtype=bool).copy()
+    k0 = int(np.searchsorted(t, t0 - 1e-9))
+    if k0 >= len(f):
+        return 0
+    inside = f[k0]
+    if inside:  # inside at t0: the stay that is under way is not an entry
+        out = np.flatnonzero(~f[k0:])
+        f[k0:k0 + (out[0] if out.size else len(f) - k0)] = False
+    return zone_entries(f[k0:], t[k0:])
 
 
 PLACE_BIN_M = 0.05         # rate maps of the place-cell measures: 5 cm bins, on the true pose,

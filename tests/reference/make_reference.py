@@ -17,7 +17,11 @@ neuron, and so the behaviour, changed) and a phase's record began to keep the IM
 of the step after its last tick.  Re-made when the summary gained the spatial-memory
 measures (place avoidances, scored_from_s, time to the first red-zone entry, weights_end):
 every array, event and earlier summary value stayed bit for bit the same, checked when
-re-made; only keys were added.
+re-made; only keys were added.  Re-made when a phase's end weights became the weights
+after its last tick (what the next phase is handed) instead of the last tick's record,
+one tick earlier: ``weight_end`` and ``plastic_weights_end`` of associative_learning and
+quantisation seed 3, which fire the motion neuron in training's last tick, changed
+(0.8564 -> 0.8694); nothing else did.
 """
 
 from __future__ import annotations

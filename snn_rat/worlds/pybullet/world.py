@@ -102,6 +102,11 @@ class World:
         if unknown:
             raise ValueError(f"unknown reset option(s) {unknown}; known: {list(RESET_OPTIONS)}")
         bumpers, start = options.get("bumpers"), options.get("start")
+        off = options.get("cues_off_at_s")  # checked before anything is torn down
+        if off is not None:
+            if isinstance(off, bool) or not isinstance(off, (int, float)) or not (math.isfinite(off) and off >= 0):
+                raise ValueError(f"reset option cues_off_at_s must be a time >= 0 s (got {off!r})")
+            off = float(off)
         spec, c = self.robot_spec, self.client
         self._pending = None
         c.resetSimulation()
@@ -117,10 +122,7 @@ class World:
         if offset:
             arena = replace(arena, arcs=tuple(replace(a, center_deg=a.center_deg + offset) for a in arena.arcs))
         self.bodies = build_arena(c, arena, with_bumpers)
-        off = options.get("cues_off_at_s")
-        if off is not None and not (math.isfinite(float(off)) and float(off) >= 0):
-            raise ValueError(f"reset option cues_off_at_s must be a time >= 0 s (got {off!r})")
-        self._cues_off_at = None if off is None else float(off)
+        self._cues_off_at = off
         self._arena_now = arena
         if self._cues_off_at is not None and self._cues_off_at <= 0:
             self._hide_cues()
