@@ -153,6 +153,8 @@ def test_two_colour_neurons_both_plastic_onto_motion_run_from_data_alone(tmp_pat
     assert np.all(w[: bumps[0] + 1] == w[0])  # nothing learned before the first bump
     assert tr.stream("blue_fraction").shape == (500,) and tr.stream("red_fraction").max() > 0.15
     assert set(run.spikes("training")) == {"vibration", "color_red", "color_blue", "motion"}
-    assert run.summary["phases"]["training"]["plastic_weights_end"]["color_red->motion"] == w[-1, 0]
+    end = run.summary["phases"]["training"]["plastic_weights_end"]
     test = run.phase("test").stream("plastic_weights")
-    assert np.all(test == w[-1])  # frozen in the test, starting where training left both
+    # frozen in the test, starting where training left both (after its last tick)
+    assert np.all(test == test[0]) and test[0].tolist() == [end["color_red->motion"], end["color_blue->motion"]]
+    assert np.allclose(test[0], w[-1], atol=0.05)

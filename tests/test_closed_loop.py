@@ -162,6 +162,7 @@ def test_a_run_has_its_figures_and_loads_back_by_name(tmp_path):
     spikes = back.spikes("training")
     assert set(spikes) == {n["name"] for n in run.config["circuit"]["neurons"]}
     assert spikes["motion"].size > 0 and back.events and back.events[0]["cause"] == "vibration"
-    assert back.summary["weight_end"] == pytest.approx(float(back.phase("training").column("plastic_weights", "color->motion")[-1]))
+    # the weight after training's last tick: where the test starts
+    assert back.summary["weight_end"] == float(back.phase("test").column("plastic_weights", "color->motion")[0])
     assert back.config["circuit"]["plastic"][0]["eta"] == pytest.approx(3e-4)  # resolved config saved
     assert back.unit("x") == "m" and back.unit("red_fraction") == "1" and back.unit("in_zone") == "bool"

@@ -131,7 +131,7 @@ def trained_run(tmp_path_factory):
 
 def test_export_from_a_trained_run_carries_the_learned_weight(trained_run, tmp_path):
     spec, w, source = run_snapshot(trained_run, "end")
-    learned = float(trained_run.phase("training").column("plastic_weights", "color->motion")[-1])
+    learned = trained_run.summary["phases"]["training"]["plastic_weights_end"]["color->motion"]  # after the last tick
     (k,) = spec.plastic_indices()
     w0 = spec.initial_weights()[k]
     assert learned > w0 + 0.05 and w[k] == learned

@@ -294,6 +294,9 @@ def run_snapshot(run, at: str = "end"):
     if at == "end":
         learned = [ph for ph in run.phases if run.phase_config(ph).get("plasticity")]
         value = run.phase(learned[-1]).stream("plastic_weights")[-1] if learned else ws[-1]
+        ends = run.summary.get("phases", {}).get(learned[-1], {}).get("plastic_weights_end", {}) if learned else {}
+        if learned and all(lab in ends for lab in spec.plastic_labels()):  # after the phase's last tick
+            value = np.array([ends[lab] for lab in spec.plastic_labels()])
         when = "end"
     else:
         try:
