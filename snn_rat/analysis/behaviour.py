@@ -46,3 +46,10 @@ def distance_to_arc(x: np.ndarray, y: np.ndarray, arena, color: str = "red") -> 
         to_end = np.minimum(*[np.hypot(x - ex, y - ey) for ex, ey in ends])
         best = np.minimum(best, np.where(inside, R - r, to_end))
     return best
+
+
+def first_scored_onset_s(t0: float, period_s: float) -> float:
+    """The time of the first avoidance onset a phase scored from ``t0`` counts: an onset at
+    tick ``k`` comes from the spikes of ``[t_{k-1}, t_k)``, so the first one driven by what
+    the sensors read from ``t0`` on is at ``t0 + T`` (0 when the whole phase counts)."""
+    return t0 + period_s if t0 > 0 else 0.0

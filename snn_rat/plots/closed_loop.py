@@ -8,7 +8,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.patches import Polygon
 
-from ..analysis.behaviour import onsets
+from ..analysis.behaviour import first_scored_onset_s, onsets
 from ..results.store import Run
 from ..worlds.pybullet.spec import ArenaSpec
 from .common import save_all
@@ -54,8 +54,8 @@ def plot_trajectory(run: Run, phase: str, ax=None, title: str | None = None):
         ax.plot(x[k:], y[k:], color="k", lw=0.7, label="path, cues off (true)")
     else:
         ax.plot(x, y, color="k", lw=0.7, label="path (true)")
+    first = first_scored_onset_s(t0, float(t[1] - t[0])) if len(t) > 1 else 0.0  # the onsets the summary counts
     for cause, style in CAUSE_STYLE.items():
-        first = t0 + (float(t[1] - t[0]) if t0 > 0 and len(t) > 1 else 0.0)  # the onsets the summary counts
         ev = [e for e in run.events if e["phase"] == phase and e["cause"] == cause and e["t"] >= first - 1e-9]
         if ev:
             edge = {} if style["marker"] == "x" else {"edgecolors": "k", "linewidths": 0.5}  # "x" is unfilled

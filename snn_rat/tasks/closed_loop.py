@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..analysis.behaviour import distance_to_arc, onsets, zone_entries
+from ..analysis.behaviour import distance_to_arc, first_scored_onset_s, onsets, zone_entries
 from ..analysis.localisation import error_summary, pose_errors
 from ..backends import BACKENDS
 from ..backends.fixed_point import FixedPointFormat
@@ -450,9 +450,8 @@ def summarize(records: list, arena, exp: ClosedLoopExperiment) -> dict:
         t0 = spec.scored_from_s if spec is not None else 0.0
         scored = t >= t0 - 1e-9
         ts = t[scored]
-        # an onset at tick k comes from the spikes of [t_{k-1}, t_k): the first one driven by
-        # what the sensors read from t0 on is at t0 + T
-        events = [ev for ev in rec.events if ev["t"] >= (t0 + rec.period_s if t0 > 0 else 0.0) - 1e-9]
+        first = first_scored_onset_s(t0, rec.period_s)
+        events = [ev for ev in rec.events if ev["t"] >= first - 1e-9]
         causes = {"vibration": 0, "color": 0, "place": 0, "other": 0}
         for ev in events:
             causes[ev["cause"]] = causes.get(ev["cause"], 0) + 1
