@@ -83,7 +83,7 @@ def run_lava(circuit, rasters: dict, rng_seed: int = 0) -> dict:
             for j, nm in enumerate(p.neurons):
                 steps = np.flatnonzero(data[:, j] > 0) + 1          # Lava's time steps start at 1
                 lava_steps[nm] = steps.astype(np.int64)
-                spikes[nm] = steps.astype(np.int64) - 2
+                spikes[nm] = steps.astype(np.int64) - 1
         weights = {}
         for name, m in weight_mon.items():
             d = next(x for x in circuit.denses if x.name == name)
@@ -115,9 +115,9 @@ def main(argv=None) -> int:
     wall = time.perf_counter() - t0
     arrays = {f"spikes/{k}": v for k, v in res["spikes"].items()}
     arrays.update({f"weights/{k}": v for k, v in res["weights"].items()})
-    import lava
+    from importlib.metadata import version
 
-    np.savez_compressed(args.out, wall_s=np.array(wall), lava_version=np.array(getattr(lava, "__version__", "?")),
+    np.savez_compressed(args.out, wall_s=np.array(wall), lava_version=np.array(version("lava-nc")),
                         **arrays)
     print(f"lava: {int(next(iter(rasters.values())).shape[1])} steps in {wall:.1f} s -> {args.out}")
     return 0

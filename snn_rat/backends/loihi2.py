@@ -47,9 +47,12 @@ so the preset picks ``B`` nearest the circuit's ``eta`` and then the post neuron
 that makes ``A`` a Lava literal exactly (up to the rounding of ``vth``).
 
 Timing: a sensor spike recorded at step ``s`` is played from a ``RingBuffer`` at Lava's
-time step ``s + 1`` and reaches its target neurons at ``s + 2`` (source -> Dense -> LIF),
-where Brian2 delivers it at ``s + 1``; neuron-to-neuron spikes take one step in both.
-:func:`replay` returns spike steps in Brian2's numbering (Lava's time step minus 2).
+time step ``s + 1`` (its steps count from 1) and reaches its target neurons at ``s + 2``
+(source -> Dense -> LIF), where Brian2 delivers it at step ``s + 1``; neuron-to-neuron
+spikes take one step in both.  So a spike at Lava's time step ``T`` is Brian2's step
+``T - 1``, the numbering :func:`replay` returns.  The colour spike that a motion spike
+follows is one step older in Lava than in Brian2, so its trace has decayed once more at
+the update (``exp(-1/500)``: 0.2%).
 """
 
 from __future__ import annotations
@@ -314,7 +317,7 @@ def replay(circuit: Loihi2Circuit, rasters: dict, rng_seed: int = 0, record_weig
     """Run the Lava model in numpy on played-in source spikes (:func:`input_raster`).
 
     Returns ``spikes``: neuron name -> spike steps in Brian2's numbering (Lava's time step
-    minus 2); ``weights``: plastic connection name -> integer weight after every step
+    minus 1); ``weights``: plastic connection name -> integer weight after every step
     ``(n_steps, n_post, n_pre)``; ``lava_steps``: Lava's time steps of the same spikes.
     """
     n_steps = next(iter(rasters.values())).shape[1]
@@ -394,7 +397,7 @@ def replay(circuit: Loihi2Circuit, rasters: dict, rng_seed: int = 0, record_weig
                     w_hist[d.name][t - 1] = W[d.name]
         s_prev = s_now
     del s_prev
-    return {"spikes": {nm: np.array(s, dtype=np.int64) - 2 for nm, s in spikes.items()},
+    return {"spikes": {nm: np.array(s, dtype=np.int64) - 1 for nm, s in spikes.items()},
             "lava_steps": {nm: np.array(s, dtype=np.int64) for nm, s in spikes.items()},
             "weights": w_hist, "final_weights": {k: v.copy() for k, v in W.items()}}
 

@@ -1,0 +1,78 @@
+"""The loihi2 preset (Lava's fixed-point arithmetic in numpy) on its own: the mapping of
+the default circuit and the integer Oja rule learning the colour -> bump association."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from snn_rat.backends.fixed_point import parse_nir
+from snn_rat.backends.loihi2 import input_raster, literal, map_circuit, replay
+from snn_rat.export.nir import roundtrip
+from snn_rat.model.circuit import load_circuit
+
+
+@pytest.fixture(scope="module")
+def circuit():
+    return map_circuit(parse_nir(roundtrip(load_circuit("associative"))))
+
+
+def test_the_default_circuit_maps_to_lava_processes_with_its_weights_and_rule(circuit):
+    assert set(circuit.sources) == {"sensors", "color"}           # the plastic pre neuron alone
+    motion = circuit.lif("motion")
+    assert motion.neurons == ("motion",) and motion.dv == 199      # floor(4096 (1 - exp(-1/20)))
+    assert motion.vth < 1 << 17
+    plastic = next(d for d in circuit.denses if d.rule is not None)
+    r = plastic.rule
+    beta = (4096 - motion.dv) / 4096
+    # A = eta_eff beta vth / 2^e: the literal the rule holds, to the rounding of vth
+    assert r.a_mant * 2.0 ** r.a_exp == pytest.approx(r.eta_eff * beta * motion.vth / 2.0 ** plastic.weight_exp,
+                                                      rel=2e-3)
+    assert r.eta_eff == pytest.approx(2.0 ** -12) and abs(r.eta_eff / r.eta - 1) < 0.2
+    # every weight within 8 bits, w_max too, and the jumps kept to within one step
+    assert circuit.weight_value(plastic, 0, 0, 255) >= 3.0
+    for d in circuit.denses:
+        assert d.weights.max() <= 255 and d.weights.min() >= 0
+    vib = next(d for d in circuit.denses if d.post == "motion" and d.rule is None)
+    assert float(circuit.weight_value(vib, 0, 0, vib.weights.max())) == pytest.approx(1.5, abs=0.01)
+    assert "y0 * (y1 - 1) * w" in r.dw
+
+
+def test_a_literal_below_lavas_smallest_is_refused():
+    assert literal(2.0 ** -7) == (1, -7)
+    with pytest.raises(ValueError, match="smallest learning-rule literal"):
+        literal(1e-4)
+
+
+def _pairing(circuit, n_pairs, n_steps_each=1000, with_bump=True):
+    """Colour at 100 Hz for 300 ms, the last 30 ms with vibration at 200 Hz (a bump)."""
+    names = circuit.names
+    ii, tt = [], []
+    for b in range(n_pairs):
+        t0 = b * n_steps_each + 100
+        col = np.arange(t0, t0 + 300, 10)
+        ii += [names.index("color")] * col.size
+        tt += list(col)
+        if with_bump:
+            vib = np.arange(t0 + 270, t0 + 300, 5)
+            ii += [names.index("vibration")] * vib.size
+            tt += list(vib)
+    n = n_pairs * n_steps_each
+    return input_raster(circuit, np.array(ii), np.array(tt) * circuit.dt_s, n)
+
+
+def test_pairing_colour_with_bumps_teaches_the_integer_weight_until_colour_alone_fires_motion(circuit):
+    plastic = next(d for d in circuit.denses if d.rule is not None)
+    train = replay(circuit, _pairing(circuit, 25), rng_seed=0)
+    w = train["weights"][plastic.name][:, 0, 0]
+    assert w[0] == plastic.weights[0, 0]
+    assert w[-1] >= 5 * w[0]
+    # learned: colour alone now fires the motion neuron; untrained it does not
+    learned = replace(plastic, weights=np.array([[w[-1]]]))
+    trained = replace(circuit, denses=tuple(learned if d is plastic else d for d in circuit.denses))
+    alone = _pairing(circuit, 3, with_bump=False)
+    assert replay(trained, alone)["spikes"]["motion"].size >= 3
+    assert replay(circuit, alone)["spikes"]["motion"].size == 0
+    # same seed, same integers; the rule's stochastic rounding draws on Lava's own streams
+    again = replay(circuit, _pairing(circuit, 8), rng_seed=0)
+    assert np.array_equal(again["weights"][plastic.name], train["weights"][plastic.name][:8000])
