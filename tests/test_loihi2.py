@@ -76,3 +76,34 @@ def test_pairing_colour_with_bumps_teaches_the_integer_weight_until_colour_alone
     # same seed, same integers; the rule's stochastic rounding draws on Lava's own streams
     again = replay(circuit, _pairing(circuit, 8), rng_seed=0)
     assert np.array_equal(again["weights"][plastic.name], train["weights"][plastic.name][:8000])
+
+
+def test_the_preset_is_a_key_of_the_fixed_point_format_and_its_widths_are_lavas():
+    from snn_rat.core.config import ConfigError
+    from snn_rat.experiment import load_experiment
+
+    exp = load_experiment("associative_learning", ("circuit_backend=fixed_point", "fixed_point.preset=loihi2"))
+    assert exp.fixed_point.preset == "loihi2"
+    for item, key in (("fixed_point.preset=loihi3", "fixed_point.preset"),
+                      ("fixed_point.weight_bits=4", "fixed_point.weight_bits")):
+        with pytest.raises(ConfigError, match=key.replace(".", r"\.")):
+            load_experiment("associative_learning", ("circuit_backend=fixed_point", "fixed_point.preset=loihi2", item))
+
+
+def test_the_closed_loop_learns_in_lavas_arithmetic(tmp_path):
+    from snn_rat.backends.loihi2 import Loihi2Backend
+    from snn_rat.experiment import run_experiment
+    from snn_rat.tasks.closed_loop import make_backend_for
+
+    over = ("circuit_backend=fixed_point", "fixed_point.preset=loihi2", "record_sensors=false",
+            "phases.training.duration_s=45", "phases.test.duration_s=2", "phases.control.duration_s=2")
+    run = run_experiment("associative_learning", out=tmp_path / "run", seed=0, figures=False, overrides=over)
+    tr = run.summary["phases"]["training"]
+    assert tr["bumper_contacts"] >= 3 and tr["avoidances"]["vibration"] >= 2
+    assert run.summary["weight_end"] > 0.2 > run.summary["weight_start"]
+    assert run.config["experiment"]["fixed_point"]["preset"] == "loihi2"
+    from snn_rat.experiment import load_experiment
+
+    exp = load_experiment("associative_learning", over)
+    backend = make_backend_for(exp, load_circuit("associative"), seed=0, tick_period_s=0.05)
+    assert isinstance(backend, Loihi2Backend)

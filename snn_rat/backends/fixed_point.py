@@ -60,6 +60,10 @@ LSB, then truncate), so that an update of a fraction of one weight step is kept 
 probability.  Then ``m <- clip(m + dm, m_min, m_max)`` from ``w_min``, ``w_max``.
 
 Same seed, same integers: the only randomness is the backend's own stream.
+
+With ``preset = "loihi2"`` the backend is :class:`snn_rat.backends.loihi2.Loihi2Backend`: the
+circuit in the arithmetic of Lava's fixed-point process models (Loihi 2), whose widths are
+fixed.
 """
 
 from __future__ import annotations
@@ -75,6 +79,7 @@ from ..model.nir_meta import decode_metadata
 from . import SpikeTrains
 
 ROUNDINGS = ("nearest", "stochastic")
+PRESETS = ("custom", "loihi2")
 MEMBRANE_ROUNDINGS = ("truncate", "nearest")
 MAX_TAU_ERROR = 0.1  # a decay whose quantised time constant is further off than this is refused
 
@@ -94,8 +99,20 @@ class FixedPointFormat:
     trace_max_spikes: float = 64.0
     membrane_headroom_bits: int = 2
     membrane_rounding: str = "truncate"
+    #: "custom": the widths above; "loihi2": Lava's fixed-point process models, whose
+    #: widths are fixed (snn_rat.backends.loihi2; leave the other keys at their defaults)
+    preset: str = "custom"
 
     def validate(self, check) -> None:
+        check.that(self.preset in PRESETS, "preset", f"must be one of {PRESETS} (got {self.preset!r})")
+        if self.preset == "loihi2":
+            for key in ("weight_bits", "trace_bits", "membrane_bits", "decay_bits", "coefficient_bits", "rounding",
+                        "trace_max_spikes", "membrane_headroom_bits", "membrane_rounding"):
+                default = getattr(FixedPointFormat, key)
+                check.that(getattr(self, key) == default, key,
+                           f"is fixed by preset 'loihi2' (Lava's fixed-point models: 8-bit weights, 7-bit traces, "
+                           f"24-bit membrane, 12-bit decays, stochastic rounding); leave it at {default!r} "
+                           f"(got {getattr(self, key)!r})")
         for key, lo, hi in (("weight_bits", 2, 16), ("trace_bits", 2, 16), ("membrane_bits", 12, 32),
                             ("decay_bits", 4, 24), ("coefficient_bits", 2, 16)):
             value = getattr(self, key)
@@ -114,6 +131,8 @@ class FixedPointFormat:
                    f"must be a whole number from 1 to membrane_bits - 8 (got {self.membrane_headroom_bits!r})")
 
     def label(self) -> str:
+        if self.preset == "loihi2":
+            return "loihi2 (Lava's fixed-point models: w8/x7/v24, stochastic)"
         return (f"w{self.weight_bits}/x{self.trace_bits}/v{self.membrane_bits} {self.rounding}")
 
 
@@ -251,6 +270,13 @@ class FixedPointBackend:
     """The :class:`~snn_rat.backends.Backend` protocol over the integer circuit of a NIR
     graph (see the module).  ``graph``: a ``nir.NIRGraph`` or the path of a NIR file;
     ``spec`` (optional) must name the same neurons; ``seed`` seeds the rounding stream."""
+
+    def __new__(cls, *args, fmt: FixedPointFormat | None = None, **kwargs):
+        if cls is FixedPointBackend and fmt is not None and fmt.preset == "loihi2":
+            from .loihi2 import Loihi2Backend
+
+            return super().__new__(Loihi2Backend)
+        return super().__new__(cls)
 
     def __init__(self, spec=None, *, graph=None, dt_s: float | None = None, tick_period_s: float = 0.05,
                  fmt: FixedPointFormat | None = None, seed: int = 0):

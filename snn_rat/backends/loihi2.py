@@ -59,8 +59,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
+
+from . import SpikeTrains
+from .fixed_point import FixedPointBackend, parse_nir
 
 DECAY_SHIFT = 12          # decays are 12-bit: v * (4096 - dv) >> 12
 UV_BITS = 24              # u and v are 24-bit signed
@@ -75,6 +79,8 @@ ACC_FRACTION = 7          # the weight is shifted left by 7 in the accumulator
 S_MANT_BITS = 4           # the literal's mantissa counts as 4 bits in the product width
 MIN_LITERAL_EXP = -7      # a literal m 2^e with e < -7 shifts by a negative count: it is 0
 CONN_RANDOM_SEED = 2      # Lava's ConnVarRandom() default seed
+BIAS_MANT_BITS = 13       # LIF bias: 13-bit signed mantissa ...
+BIAS_EXP_MAX = 7          # ... shifted left by a 3-bit exponent
 
 
 @dataclass(frozen=True)
@@ -118,7 +124,7 @@ class DenseProcess:
     weights: np.ndarray           # (n_post, n_pre) integers 0..255
     weight_exp: int
     rule: Rule | None = None
-    synapses: tuple[int, ...] = ()   # the circuit's synapse index of each nonzero entry, row-major
+    entries: tuple[tuple[int, int, int], ...] = ()   # (row, column, the circuit's synapse index)
 
 
 @dataclass(frozen=True)
@@ -172,15 +178,21 @@ def literal(value: float) -> tuple[int, int]:
     return best[1], best[2]
 
 
-def map_circuit(nir_circuit, max_vth: int = (1 << VTH_BITS) - 1) -> Loihi2Circuit:
+def map_circuit(nir_circuit, inputs: str = "spikes", max_vth: int = (1 << VTH_BITS) - 1,
+                max_drive: float = 10.0) -> Loihi2Circuit:
     """Lava processes for a circuit read from its NIR file
     (:func:`snn_rat.backends.fixed_point.parse_nir`).
 
-    Input neurons (no incoming synapse) become spike sources: one for every pre neuron of
-    a plastic synapse (a ``LearningDense`` learns every synapse it holds), one for the
-    rest.  The other neurons become ``LIF`` processes, one per time constant, except that
-    the post neuron of a plastic synapse gets a process of its own.
+    ``inputs = "spikes"``: input neurons (no incoming synapse) become spike sources
+    (``RingBuffer``), played from a recording.  ``inputs = "lif"`` (the closed loop): they
+    are ``LIF`` processes too, driven by their bias (:meth:`Loihi2Backend.set_drives`), with
+    the largest power-of-two ``vth`` whose bias for a drive of ``max_drive`` still fits
+    Lava's 13-bit mantissa and 3-bit exponent.  A pre neuron of a plastic synapse gets a
+    process of its own (a ``LearningDense`` learns every synapse it holds), and so does a
+    post neuron; the others share one per time constant.
     """
+    if inputs not in ("spikes", "lif"):
+        raise ValueError(f"inputs must be 'spikes' or 'lif' (got {inputs!r})")
     c = nir_circuit
     names = c.names
     n = len(names)
@@ -194,21 +206,21 @@ def map_circuit(nir_circuit, max_vth: int = (1 << VTH_BITS) - 1) -> Loihi2Circui
             raise ValueError(f"plastic synapse {names[c.pre[k]]}->{names[c.post[k]]}: the loihi2 preset maps "
                              f"plastic synapses from input neurons only")
     sources: dict[str, list[str]] = {}
-    for i in range(n):
-        if not has_input[i]:
-            key = names[i] if i in plastic_pre else "sensors"
-            sources.setdefault(key, []).append(names[i])
     groups: dict[str, list[int]] = {}
     for i in range(n):
-        if has_input[i]:
-            key = names[i] if i in plastic_post else f"lif_tau{c.tau_s[i] * 1e3:g}ms"
-            groups.setdefault(key, []).append(i)
+        alone = i in plastic_pre or i in plastic_post
+        if not has_input[i] and inputs == "spikes":
+            sources.setdefault(names[i] if alone else "sensors", []).append(names[i])
+        else:
+            kind = "lif" if has_input[i] else "sensor"
+            groups.setdefault(names[i] if alone else f"{kind}_tau{c.tau_s[i] * 1e3:g}ms", []).append(i)
     for key, members in groups.items():
-        for attr in ("v_leak", "v_reset", "v_threshold"):
+        for attr in ("v_leak", "v_reset", "v_threshold", "tau_s"):
             vals = {float(getattr(c, attr)[i]) for i in members}
-            if len(vals) > 1 or (attr != "v_threshold" and vals != {0.0}):
-                raise ValueError(f"LIF process {key}: the loihi2 preset needs v_rest = v_reset = 0 and one "
-                                 f"threshold per process (got {attr} {sorted(vals)})")
+            want = {0.0} if attr in ("v_leak", "v_reset") else ({1.0} if attr == "v_threshold" else vals)
+            if len(vals) > 1 or vals != want:
+                raise ValueError(f"LIF process {key}: the loihi2 preset maps v_rest = v_reset = 0, a threshold "
+                                 f"of 1 and one time constant per process (got {attr} {sorted(vals)})")
     process_of: dict[str, tuple[str, int]] = {}
     for key, members in sources.items():
         for j, nm in enumerate(members):
@@ -216,7 +228,6 @@ def map_circuit(nir_circuit, max_vth: int = (1 << VTH_BITS) - 1) -> Loihi2Circui
     for key, members in groups.items():
         for j, i in enumerate(members):
             process_of[names[i]] = (key, j)
-    # synapses per (pre process, post process), a plastic synapse alone
     conns: dict[tuple[str, str, int | None], list[int]] = {}
     for k in range(len(c.pre)):
         pre_p, post_p = process_of[names[c.pre[k]]][0], process_of[names[c.post[k]]][0]
@@ -224,18 +235,18 @@ def map_circuit(nir_circuit, max_vth: int = (1 << VTH_BITS) - 1) -> Loihi2Circui
     lifs = []
     rules: dict[int, Rule] = {}
     plastic_exp: dict[int, int] = {}
+    bias_top = ((1 << (BIAS_MANT_BITS - 1)) - 1) << BIAS_EXP_MAX
     for key, members in groups.items():
-        i0 = members[0]
-        tau = float(c.tau_s[i0])
+        tau = float(c.tau_s[members[0]])
         dv = int(math.floor(4096 * (1.0 - math.exp(-c.dt_s / tau))))
         beta = (4096 - dv) / 4096.0
-        theta = float(c.v_threshold[i0])
-        if theta != 1.0:
-            raise ValueError(f"LIF process {key}: the loihi2 preset maps a threshold of 1 (got {theta})")
         ks_in = [k for k in range(len(c.post)) if int(c.post[k]) in members]
         # the largest input of one step (every synapse at its top weight) must fit 16 bits
-        top_sum = sum((plastic[k]["w_max"] if k in plastic else c.weights[k]) for k in ks_in) / theta
+        top_sum = sum((plastic[k]["w_max"] if k in plastic else c.weights[k]) for k in ks_in)
         vth_cap = min(max_vth, int(((1 << (ACT_BITS - 1)) - 1) / (beta * max(top_sum, 1e-9))))
+        if not ks_in:
+            # a driven input neuron: its bias for max_drive, vth 2^6 dv / 4096 * I, must fit
+            vth_cap = min(vth_cap, int(bias_top / ((1 << VTH_SHIFT) * dv / 4096.0 * max_drive)))
         plastic_in = [k for k in ks_in if k in plastic]
         if plastic_in:
             k = plastic_in[0]
@@ -243,7 +254,7 @@ def map_circuit(nir_circuit, max_vth: int = (1 << VTH_BITS) - 1) -> Loihi2Circui
             b_mant, b_exp = literal(p["eta"] * 2.0 ** 5)
             eta_eff = b_mant * 2.0 ** (b_exp - 5)
             # vth / 2^e = A / (eta_eff beta): take the largest literal A whose w_max fits 8 bits
-            a_top = ((1 << WEIGHT_BITS) - 1) * eta_eff / (p["w_max"] / theta)
+            a_top = ((1 << WEIGHT_BITS) - 1) * eta_eff / p["w_max"]
             cands = [(m * 2.0 ** e, m, e) for e in range(MIN_LITERAL_EXP, 8) for m in range(1, 16)
                      if m * 2.0 ** e <= a_top]
             if not cands:
@@ -272,18 +283,35 @@ def map_circuit(nir_circuit, max_vth: int = (1 << VTH_BITS) - 1) -> Loihi2Circui
         if kp is not None:
             e = plastic_exp[kp]          # the exponent the rule's literal A was chosen for
         W = np.zeros((len(post.neurons), len(pre_members)), dtype=np.int64)
-        order = []
+        entries = []
         for k in ks:
             row = post.neurons.index(names[c.post[k]])
             col = pre_members.index(names[c.pre[k]])
-            W[row, col] = min(max(int(round(c.weights[k] * beta * post.vth / 2.0 ** e)), 0), (1 << WEIGHT_BITS) - 1)
-            order.append((row, col, k))
+            W[row, col] = quantise(c.weights[k], beta * post.vth, e)
+            entries.append((row, col, k))
         name = f"{pre_p}_to_{post_p}" if kp is None else f"{names[c.pre[kp]]}_to_{names[c.post[kp]]}"
         denses.append(DenseProcess(name=name, pre=pre_p, post=post_p, weights=W, weight_exp=e,
-                                   rule=rules.get(kp) if kp is not None else None,
-                                   synapses=tuple(k for _, _, k in sorted(order))))
+                                   rule=rules.get(kp) if kp is not None else None, entries=tuple(entries)))
     return Loihi2Circuit(names=names, dt_s=c.dt_s, sources={k: tuple(v) for k, v in sources.items()},
                          lifs=tuple(lifs), denses=tuple(denses), process_of=process_of)
+
+
+def quantise(w: float, scale: float, exp: int) -> int:
+    """The 8-bit excitatory weight of a jump ``w`` (``W = round(w scale / 2^exp)``)."""
+    return min(max(int(round(w * scale / 2.0 ** exp)), 0), (1 << WEIGHT_BITS) - 1)
+
+
+def bias_of(drive: float, lif: LifProcess) -> int:
+    """Lava's ``bias_mant << bias_exp`` for the drive ``I`` (``v`` settles at ``I``): the
+    ideal ``I (vth << 6) dv / 4096`` with a 13-bit signed mantissa and the smallest
+    exponent (0-7) that holds it, saturating at the largest."""
+    ideal = drive * (lif.vth << VTH_SHIFT) * lif.dv / 4096.0
+    top = (1 << (BIAS_MANT_BITS - 1)) - 1
+    exp = 0
+    while exp < BIAS_EXP_MAX and abs(ideal) / 2.0 ** exp > top:
+        exp += 1
+    mant = int(min(max(round(ideal / 2.0 ** exp), -top - 1), top))
+    return mant << exp
 
 
 def input_raster(circuit: Loihi2Circuit, spikes_i: np.ndarray, spikes_t: np.ndarray, n_steps: int) -> dict:
@@ -302,114 +330,303 @@ def input_raster(circuit: Loihi2Circuit, spikes_i: np.ndarray, spikes_t: np.ndar
     return out
 
 
-class _TraceRandom:
-    """Lava's ``TraceRandom`` decay stream: one draw at construction, one per advance."""
+class _Stream:
+    """A ``numpy.random.default_rng(seed).random(1)[0]`` stream, one draw at a time as
+    Lava makes them, drawn in blocks (the same numbers)."""
 
-    def __init__(self, seed: int, n_steps: int):
-        # two advances per step (recv_traces advances before and after the post spikes)
-        self.values = np.random.default_rng(seed).random(2 * n_steps + 1)
+    def __init__(self, seed: int, block: int = 65536):
+        self._rng = np.random.default_rng(seed)
+        self._block = block
+        self._buf: list[float] = []
+        self._pos = 0
+        self.value = self.next()          # the draw made at construction
 
-    def at_step(self, t: int) -> float:
-        return float(self.values[2 * t])
+    def next(self) -> float:
+        if self._pos >= len(self._buf):
+            self._buf = self._rng.random(self._block).tolist()
+            self._pos = 0
+        v = self._buf[self._pos]
+        self._pos += 1
+        self.value = v
+        return v
+
+
+class Engine:
+    """Integer state of the Lava processes of a :class:`Loihi2Circuit`, stepped exactly as
+    Lava's fixed-point models step them (see the module), in plain Python integers."""
+
+    def __init__(self, circuit: Loihi2Circuit, rng_seed: int = 0):
+        self.circuit = circuit
+        self.rng_seed = int(rng_seed)
+        self.lif_index: dict[str, list[int]] = {}
+        flat = []
+        for p in circuit.lifs:
+            self.lif_index[p.name] = list(range(len(flat), len(flat) + len(p.neurons)))
+            flat += [(p, nm) for nm in p.neurons]
+        self.flat_names = [nm for _, nm in flat]
+        self._a = [4096 - p.dv for p, _ in flat]
+        self._theta = [p.vth << VTH_SHIFT for p, _ in flat]
+        self.n = len(flat)
+        self.bias = [0] * self.n
+        self.reset()
+
+    def reset(self, weights: dict[str, np.ndarray] | None = None) -> None:
+        """Membranes at 0, traces at 0, activations empty, Lava's random streams from the
+        start; ``weights``: connection name -> integer matrix (the mapping's by default)."""
+        c = self.circuit
+        self.t = 0                                   # Lava's time step of the last step made
+        self.v = [0] * self.n
+        self.W = {d.name: [list(map(int, row)) for row in (weights or {}).get(d.name, d.weights)]
+                  for d in c.denses}
+        self.a_buff = {d.name: [0] * d.weights.shape[0] for d in c.denses}
+        self.learners = [d for d in c.denses if d.rule is not None]
+        self.X = {d.name: [0] * d.weights.shape[1] for d in self.learners}
+        self.Y = {d.name: [0] * d.weights.shape[0] for d in self.learners}
+        # Lava's LearningDense: TraceRandom(rng_seed, +1) for x, (+2, +3) for y, ConnVarRandom(2)
+        self._xr = {d.name: _Stream(self.rng_seed) for d in self.learners}
+        self._yr = {d.name: _Stream(self.rng_seed + 2) for d in self.learners}
+        self._wr = {d.name: _Stream(CONN_RANDOM_SEED) for d in self.learners}
+        self._dx = {d.name: float(np.exp(-1 / np.array([d.rule.x_tau]))[0]) for d in self.learners}
+        self._dy = {d.name: float(np.exp(-1 / np.array([d.rule.y_tau]))[0]) for d in self.learners}
+        self._into = {p.name: [d.name for d in c.denses if d.post == p.name] for p in c.lifs}
+
+    def step(self, raster_column=None, learning: bool = True) -> list[int]:
+        """One time step; ``raster_column``: source name -> spikes (0/1 per neuron) of the
+        step.  Returns the flat indices of the LIF neurons that fired."""
+        self.t += 1
+        c = self.circuit
+        v, a, theta, bias = self.v, self._a, self._theta, self.bias
+        vmax = (1 << (UV_BITS - 1)) - 1
+        fired_by: dict[str, list[bool]] = {}
+        fired = []
+        for p in c.lifs:
+            idx = self.lif_index[p.name]
+            a_in = [0] * len(idx)
+            for dn in self._into[p.name]:
+                buf = self.a_buff[dn]
+                for j in range(len(idx)):
+                    a_in[j] += buf[j]
+            spk = [False] * len(idx)
+            for j, i in enumerate(idx):
+                q = v[i] * a[i]
+                x = (q >> DECAY_SHIFT if q >= 0 else -((-q) >> DECAY_SHIFT)) + (a_in[j] << ACT_SHIFT) + bias[i]
+                x = vmax if x > vmax else (-vmax if x < -vmax else x)
+                if x > theta[i]:
+                    x = 0
+                    spk[j] = True
+                    fired.append(i)
+                v[i] = x
+            fired_by[p.name] = spk
+        for d in c.denses:
+            s_in = raster_column[d.pre] if raster_column is not None and d.pre in raster_column else fired_by[d.pre]
+            W = self.W[d.name]
+            on = [j for j, s in enumerate(s_in) if s]
+            out = [sum(row[j] for j in on) for row in W]
+            e = d.weight_exp
+            self.a_buff[d.name] = [x << e for x in out] if e > 0 else [x >> -e for x in out]
+            if d.rule is not None:
+                self._learn(d, on, fired_by[d.post], learning)
+        return fired
+
+    def _learn(self, d: DenseProcess, pre_on: list[int], post_spk: list[bool], learning: bool) -> None:
+        """Lava's learning phase for one ``LearningDense`` (``t_epoch = 1``)."""
+        name, r = d.name, d.rule
+        xr, yr, wr = self._xr[name], self._yr[name], self._wr[name]
+        # recv_traces advances both trace streams twice a step, run_lrn the weight stream once
+        xr.next(), yr.next(), xr.next(), yr.next()
+        rw = wr.next()
+        rx, ry = xr.value, yr.value
+        tmax = (1 << TRACE_BITS) - 1
+        X, Y = self.X[name], self.Y[name]
+        dx, dy = self._dx[name], self._dy[name]
+        for j in range(len(X)):
+            q = dx * X[j]
+            X[j] = math.floor(q) + (1 if rx < q % 1 else 0)
+        for j in pre_on:
+            X[j] = min(X[j] + 1, tmax)
+        for i in range(len(Y)):
+            q = dy * Y[i]
+            Y[i] = math.floor(q) + (1 if ry < q % 1 else 0)
+            if post_spk[i]:
+                Y[i] = min(Y[i] + 1, tmax)
+        if not learning or not any(post_spk):
+            return
+        lo, hi = -(1 << ACC_BITS) - 1, (1 << ACC_BITS) - 1
+        sa, sb = r.a_exp + 7, r.b_exp + 7
+        shift_b = max(0, TRACE_BITS + WEIGHT_BITS + 1 + S_MANT_BITS - ACC_BITS)
+        W = self.W[name]
+        for i, spiked in enumerate(post_spk):
+            if not spiked:
+                continue
+            y1m = min(max(Y[i] - 1, -(1 << TRACE_BITS)), tmax)
+            row = W[i]
+            for j in range(len(row)):
+                w = row[j]
+                acc = w << ACC_FRACTION
+                pa = min(max(X[j], -(1 << TRACE_BITS)), tmax) * r.a_mant
+                pa = min(max(pa << sa, lo), hi) if sa >= 0 else 0
+                acc = min(max(acc + pa, lo), hi)
+                wf = min(max(w, -(1 << (WEIGHT_BITS + 1))), (1 << (WEIGHT_BITS + 1)) - 1)
+                pb = (y1m * wf * -r.b_mant) >> shift_b
+                pb = min(max(pb << sb, lo), hi) if sb >= 0 else 0
+                acc = min(max(acc + pb, lo), hi)
+                acc = max(acc, 0)                       # excitatory sign mode
+                q = acc / float(1 << ACC_FRACTION)
+                new = math.floor(q) + (1 if rw < q % 1 else 0)
+                row[j] = min(max(new, 0), (1 << WEIGHT_BITS) - 1)
 
 
 def replay(circuit: Loihi2Circuit, rasters: dict, rng_seed: int = 0, record_weights: bool = True) -> dict:
-    """Run the Lava model in numpy on played-in source spikes (:func:`input_raster`).
+    """Run the Lava model on played-in source spikes (:func:`input_raster`), learning on.
 
     Returns ``spikes``: neuron name -> spike steps in Brian2's numbering (Lava's time step
     minus 1); ``weights``: plastic connection name -> integer weight after every step
     ``(n_steps, n_post, n_pre)``; ``lava_steps``: Lava's time steps of the same spikes.
     """
     n_steps = next(iter(rasters.values())).shape[1]
-    lifs = {p.name: p for p in circuit.lifs}
-    v = {p.name: np.zeros(len(p.neurons), dtype=np.int64) for p in circuit.lifs}
-    a_buff = {d.name: np.zeros(d.weights.shape[0], dtype=np.int64) for d in circuit.denses}
-    W = {d.name: d.weights.astype(np.int64).copy() for d in circuit.denses}
-    s_prev = {p.name: np.zeros(len(p.neurons), dtype=bool) for p in circuit.lifs}
-    vmax = (1 << (UV_BITS - 1)) - 1
-    learners = [d for d in circuit.denses if d.rule is not None]
-    X = {d.name: np.zeros(d.weights.shape[1], dtype=np.int64) for d in learners}
-    Y = {d.name: np.zeros(d.weights.shape[0], dtype=np.int64) for d in learners}
-    # Lava's LearningDense seeds: x decay rng_seed, y decay rng_seed + 2, weights ConnVarRandom(2)
-    xr = {d.name: _TraceRandom(rng_seed, n_steps) for d in learners}
-    yr = {d.name: _TraceRandom(rng_seed + 2, n_steps) for d in learners}
-    wr = {d.name: np.random.default_rng(CONN_RANDOM_SEED).random(n_steps + 1) for d in learners}
-    # Lava evaluates np.exp(-t / tau) * trace; the same float64 numbers here
-    decay_x = {d.name: np.exp(-1 / np.array([d.rule.x_tau])) for d in learners}
-    decay_y = {d.name: np.exp(-1 / np.array([d.rule.y_tau])) for d in learners}
-    spikes = {nm: [] for p in circuit.lifs for nm in p.neurons}
-    w_hist = {d.name: np.zeros((n_steps,) + d.weights.shape, dtype=np.int64) for d in learners} \
+    eng = Engine(circuit, rng_seed)
+    cols = {k: r.T.astype(bool).tolist() for k, r in rasters.items()}
+    spikes = {nm: [] for nm in eng.flat_names}
+    w_hist = {d.name: np.zeros((n_steps,) + d.weights.shape, dtype=np.int64) for d in eng.learners} \
         if record_weights else {}
-    tmax = (1 << TRACE_BITS) - 1
-    by_post: dict[str, list] = {}
-    for d in circuit.denses:
-        by_post.setdefault(d.post, []).append(d)
-    for t in range(1, n_steps + 1):
-        # spike phase: every LIF reads the activations its connections computed at t - 1
-        s_now = {}
-        for name, p in lifs.items():
-            a_in = np.zeros(len(p.neurons), dtype=np.int64)
-            for d in by_post.get(name, ()):
-                a_in += a_buff[d.name]
-            u = a_in << ACT_SHIFT
-            dec = v[name] * (4096 - p.dv)
-            dec = np.sign(dec) * (np.abs(dec) >> DECAY_SHIFT)
-            vv = np.clip(dec + u, -vmax, vmax)
-            fired = vv > (p.vth << VTH_SHIFT)
-            vv[fired] = 0
-            v[name] = vv
-            s_now[name] = fired
-            for j in np.flatnonzero(fired):
-                spikes[p.neurons[j]].append(t)
-        for d in circuit.denses:
-            s_in = (rasters[d.pre][:, t - 1].astype(bool) if d.pre in rasters else s_now[d.pre])
-            acc = W[d.name][:, s_in].sum(axis=1)
-            a_buff[d.name] = (acc << d.weight_exp) if d.weight_exp > 0 else (acc >> -d.weight_exp)
-            if d.rule is not None:
-                post_spk = s_now[d.post]
-                r = d.rule
-                # learning phase (t_epoch = 1): traces decay, impulses, then the rule at post spikes
-                xd = decay_x[d.name] * X[d.name]
-                X[d.name] = (np.floor(xd) + (xr[d.name].at_step(t) < xd % 1)).astype(np.int64)
-                X[d.name][s_in] = np.minimum(X[d.name][s_in] + 1, tmax)
-                yd = decay_y[d.name] * Y[d.name]
-                Y[d.name] = (np.floor(yd) + (yr[d.name].at_step(t) < yd % 1)).astype(np.int64)
-                Y[d.name][post_spk] = np.minimum(Y[d.name][post_spk] + 1, tmax)
-                if post_spk.any():
-                    w = W[d.name]
-                    y0 = post_spk[:, None]
-                    acc = w << ACC_FRACTION
-                    # product A * y0 * x1: factors 7 bits + 4 -> no shift
-                    prod = y0 * np.clip(X[d.name], -(1 << TRACE_BITS), tmax)[None, :] * r.a_mant
-                    prod = _shift_product(prod, TRACE_BITS + S_MANT_BITS, r.a_exp)
-                    acc = np.clip(acc + prod, -(1 << ACC_BITS) - 1, (1 << ACC_BITS) - 1)
-                    # product -B * y0 * (y1 - 1) * w: factors 7 + 9 bits + 4 -> shifted right by 5
-                    y1m = np.clip(Y[d.name] - 1, -(1 << TRACE_BITS), tmax)[:, None]
-                    wf = np.clip(w, -(1 << (WEIGHT_BITS + 1)), (1 << (WEIGHT_BITS + 1)) - 1)
-                    prod = y0 * y1m * wf * (-r.b_mant)
-                    prod = _shift_product(prod, TRACE_BITS + WEIGHT_BITS + 1 + S_MANT_BITS, r.b_exp)
-                    acc = np.clip(acc + prod, -(1 << ACC_BITS) - 1, (1 << ACC_BITS) - 1)
-                    acc = np.maximum(acc, 0)                   # excitatory sign mode
-                    q = acc / float(1 << ACC_FRACTION)
-                    new = (np.floor(q) + (wr[d.name][t] < q % 1)).astype(np.int64)
-                    W[d.name] = np.clip((new << ACC_FRACTION) >> ACC_FRACTION, 0, (1 << WEIGHT_BITS) - 1)
-                if record_weights:
-                    w_hist[d.name][t - 1] = W[d.name]
-        s_prev = s_now
-    del s_prev
+    for s in range(n_steps):
+        fired = eng.step({k: col[s] for k, col in cols.items()})
+        for i in fired:
+            spikes[eng.flat_names[i]].append(eng.t)
+        for name in w_hist:
+            w_hist[name][s] = eng.W[name]
     return {"spikes": {nm: np.array(s, dtype=np.int64) - 1 for nm, s in spikes.items()},
             "lava_steps": {nm: np.array(s, dtype=np.int64) for nm, s in spikes.items()},
-            "weights": w_hist, "final_weights": {k: v.copy() for k, v in W.items()}}
+            "weights": w_hist, "final_weights": {k: np.array(v) for k, v in eng.W.items()}}
 
 
-def _shift_product(prod: np.ndarray, width: int, exp: int) -> np.ndarray:
-    """Lava's per-product scaling: right by ``max(0, width - 15)``, then left by ``exp + 7``
-    (``np.left_shift`` of a negative count gives 0, as in Lava)."""
-    prod = prod.astype(np.int64)
-    shift = max(0, width - ACC_BITS)
-    prod = prod >> shift
-    s_exp = exp + 7
-    if s_exp < 0:
-        return np.zeros_like(prod)
-    prod = prod << s_exp
-    return np.clip(prod, -(1 << ACC_BITS) - 1, (1 << ACC_BITS) - 1)
+# --------------------------------------------------------------------------- the closed loop
+
+
+class Loihi2Backend(FixedPointBackend):
+    """The ``fixed_point`` backend with ``preset = "loihi2"``: the whole circuit, sensor
+    neurons included (as ``LIF`` processes driven by their bias), in Lava's fixed-point
+    arithmetic, closed loop, learning included.  Built from the circuit's NIR file as the
+    ``fixed_point`` backend is; ``seed`` derives the learning rule's ``rng_seed`` (one per
+    reset, so every phase starts its own streams)."""
+
+    def __init__(self, spec=None, *, graph=None, dt_s: float | None = None, tick_period_s: float = 0.05,
+                 fmt=None, seed: int = 0):
+        from ..core import seeding
+
+        if graph is None:
+            raise ValueError("the loihi2 preset is built from the circuit's NIR graph: pass graph= (a nir.NIRGraph "
+                             "or a NIR file)")
+        if isinstance(graph, (str, Path)):
+            import nir
+
+            graph = nir.read(str(graph))
+        c = parse_nir(graph)
+        if spec is not None and tuple(spec.names) != c.names:
+            raise ValueError(f"the NIR graph's neurons {c.names} are not the circuit's {tuple(spec.names)}")
+        if dt_s is not None and abs(float(dt_s) - c.dt_s) > 1e-12:
+            raise ValueError(f"the loihi2 preset steps at the NIR file's dt = {c.dt_s} s (got dt_s = {dt_s})")
+        self.circuit = c
+        self.lava = map_circuit(c, inputs="lif")
+        self.fmt = fmt
+        self.names = c.names
+        self.dt_s = c.dt_s
+        self.tick_period_s = tick_period_s
+        self._seed, self._seeding = seed, seeding
+        self.engine = Engine(self.lava)
+        self._spec_of = [c.names.index(nm) for nm in self.engine.flat_names]
+        self._flat_of = {s: f for f, s in enumerate(self._spec_of)}
+        self._lif_of = [p for p in self.lava.lifs for _ in p.neurons]
+        self._where: dict[int, tuple[DenseProcess, int, int]] = {}
+        for d in self.lava.denses:
+            for row, col, k in d.entries:
+                self._where[k] = (d, row, col)
+        self._plastic_k = [p["k"] for p in c.plastic]
+        self.t_step = 0
+        self.last_spikes = SpikeTrains(i=np.zeros(0, dtype=int), t=np.zeros(0))
+        self.reset()
+
+    def reset(self, weights: np.ndarray | None = None, learning: bool = False) -> None:
+        """Membranes and traces at 0, drives off, weights (spec order, the NIR file's by
+        default) as Lava's 8-bit integers, and the learning rule's streams anew."""
+        c = self.circuit
+        w = c.weights if weights is None else np.asarray(weights, dtype=float)
+        if w.shape != c.weights.shape:
+            raise ValueError(f"weights must have one value per synapse ({c.weights.size}), got {w.shape}")
+        if not np.all(np.isfinite(w)) or np.any(w < 0):
+            raise ValueError(f"the loihi2 preset holds finite excitatory weights only (got {w.tolist()})")
+        self._resets = getattr(self, "_resets", -1) + 1
+        rng_seed = int(self._seeding.rng(self._seed, f"loihi2/rng_seed/{self._resets}").integers(0, 2 ** 30))
+        ints = {}
+        for d in self.lava.denses:
+            post = self.lava.lif(d.post)
+            W = np.zeros_like(d.weights)
+            for row, col, k in d.entries:
+                W[row, col] = quantise(w[k], (4096 - post.dv) / 4096.0 * post.vth, d.weight_exp)
+            ints[d.name] = W
+        self.engine.rng_seed = rng_seed
+        self.engine.reset(ints)
+        self.engine.bias = [0] * self.engine.n
+        self._drive = np.zeros(len(c.names))
+        self._counts = [0] * len(c.names)
+        self.learning = bool(learning)
+
+    def set_drives(self, values: np.ndarray) -> None:
+        """Every neuron's drive ``I`` (spec order), as Lava's ``bias_mant << bias_exp``."""
+        values = np.asarray(values, dtype=float)
+        self._drive = values.copy()
+        bias = self.engine.bias
+        for f, s in enumerate(self._spec_of):
+            bias[f] = bias_of(float(values[s]), self._lif_of[f])
+
+    def _weight(self, k: int) -> float:
+        d, row, col = self._where[k]
+        return float(self.lava.weight_value(d, row, col, self.engine.W[d.name][row][col]))
+
+    def weights(self) -> np.ndarray:
+        return np.array([self._weight(k) for k in range(len(self.circuit.weights))])
+
+    def plastic_weights(self) -> np.ndarray:
+        return np.array([self._weight(k) for k in self._plastic_k])
+
+    def integer_state(self) -> dict[str, np.ndarray]:
+        """The raw integers (spec order): membranes, biases, the weights, the traces of
+        each plastic synapse."""
+        e = self.engine
+        v = np.zeros(len(self.names), dtype=np.int64)
+        b = np.zeros(len(self.names), dtype=np.int64)
+        for f, s in enumerate(self._spec_of):
+            v[s], b[s] = e.v[f], e.bias[f]
+        W = np.array([self.engine.W[d.name][r][col] for d, r, col in (self._where[k] for k in range(len(self._where)))],
+                     dtype=np.int64)
+        return {"v": v, "bias": b, "weights": W,
+                "pre_trace": np.array([e.X[d.name][0] for d in e.learners], dtype=np.int64),
+                "post_trace": np.array([e.Y[d.name][0] for d in e.learners], dtype=np.int64)}
+
+    def snapshot(self) -> dict[str, np.ndarray]:
+        """Membranes (in units of the threshold), drives, weights and traces (in spikes)."""
+        e = self.engine
+        v = np.zeros(len(self.names))
+        for f, s in enumerate(self._spec_of):
+            v[s] = e.v[f] / float(self._lif_of[f].vth << VTH_SHIFT)
+        n_syn = len(self.circuit.weights)
+        x, y = np.zeros(n_syn), np.zeros(n_syn)
+        for d in e.learners:
+            for row, col, k in d.entries:
+                x[k], y[k] = e.X[d.name][col], e.Y[d.name][row]
+        return {"t_s": np.array(self.t), "v": v, "I": self._drive.copy(), "weights": self.weights(),
+                "pre_trace": x, "post_trace": y}
+
+    def _steps(self, n_steps: int, spike_steps: list, spike_idx: list) -> None:
+        step = self.t_step
+        counts, spec_of, eng, learning = self._counts, self._spec_of, self.engine, self.learning
+        try:
+            for _ in range(n_steps):
+                for f in eng.step(None, learning):
+                    s = spec_of[f]
+                    counts[s] += 1
+                    spike_steps.append(step)
+                    spike_idx.append(s)
+                step += 1
+        finally:
+            self.t_step = step
