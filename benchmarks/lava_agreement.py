@@ -31,7 +31,8 @@ def main() -> None:
     from snn_rat.backends.fixed_point import parse_nir
     import tempfile
 
-    from snn_rat.backends.lava_env import phase_circuit_nir, phase_inputs, run_bridge
+    from snn_rat.backends.lava_env import phase_inputs, run_bridge
+    from snn_rat.export.nir import write_phase_circuit
     from snn_rat.backends.loihi2 import input_raster, map_circuit, replay
     from snn_rat.backends.replay import matched_share
     from snn_rat.results.store import load_run
@@ -46,7 +47,7 @@ def main() -> None:
     tmp = Path(tempfile.mkdtemp(prefix="lava_agreement_"))
     for n_run, path in enumerate(args.runs):
         run = load_run(path)
-        nir_path = phase_circuit_nir(run, args.phase, tmp / f"circuit_{n_run}.nir")
+        nir_path = write_phase_circuit(run, args.phase, tmp / f"circuit_{n_run}.nir")
         circuit = map_circuit(parse_nir(nir.read(str(nir_path))))
         si, st, n_steps, brian = phase_inputs(run, args.phase, circuit, 0.0, args.seconds)
         t0 = time.perf_counter()

@@ -15,8 +15,9 @@ def test_preset_and_lava_give_the_same_spikes_and_weights_on_a_recorded_bump(tra
     import nir
 
     from snn_rat.backends.fixed_point import parse_nir
-    from snn_rat.backends.lava_env import phase_circuit_nir, phase_inputs, run_bridge
+    from snn_rat.backends.lava_env import phase_inputs, run_bridge
     from snn_rat.backends.loihi2 import input_raster, map_circuit, replay
+    from snn_rat.export.nir import write_phase_circuit
     from snn_rat.results.store import load_run
 
     run = load_run(trained_test_phase.path)
@@ -25,7 +26,7 @@ def test_preset_and_lava_give_the_same_spikes_and_weights_on_a_recorded_bump(tra
     vib = np.asarray(p["spike_t"])[np.asarray(p["spike_i"]) == names.index("vibration")]
     assert vib.size, "the training phase has no bump to learn from"
     start = max(0.0, round(float(vib[0]) - 4.0, 2))     # 4 s before the first bump, 2 s after
-    path = phase_circuit_nir(run, "training", tmp_path / "c.nir", start_s=start)
+    path = write_phase_circuit(run, "training", tmp_path / "c.nir", start_s=start)
     circuit = map_circuit(parse_nir(nir.read(str(path))))
     si, st, n_steps, _ = phase_inputs(run, "training", circuit, start, 6.0)
     mine = replay(circuit, input_raster(circuit, si, st, n_steps), rng_seed=0)

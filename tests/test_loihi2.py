@@ -82,10 +82,10 @@ def test_the_preset_is_a_key_of_the_fixed_point_format_and_its_widths_are_lavas(
     from snn_rat.core.config import ConfigError
     from snn_rat.experiment import load_experiment
 
-    exp = load_experiment("associative_learning", ("circuit_backend=fixed_point", "fixed_point.preset=loihi2"))
+    exp = load_experiment("associative_learning", ("circuit_backend=fixed_point", "fixed_point.preset=loihi2"))[0]
     assert exp.fixed_point.preset == "loihi2"
     for item, key in (("fixed_point.preset=loihi3", "fixed_point.preset"),
-                      ("fixed_point.weight_bits=4", "fixed_point.weight_bits")):
+                      ("fixed_point.weight_bits=8", "fixed_point.weight_bits")):
         with pytest.raises(ConfigError, match=key.replace(".", r"\.")):
             load_experiment("associative_learning", ("circuit_backend=fixed_point", "fixed_point.preset=loihi2", item))
 
@@ -104,6 +104,6 @@ def test_the_closed_loop_learns_in_lavas_arithmetic(tmp_path):
     assert run.config["experiment"]["fixed_point"]["preset"] == "loihi2"
     from snn_rat.experiment import load_experiment
 
-    exp = load_experiment("associative_learning", over)
+    exp = load_experiment("associative_learning", over)[0]
     backend = make_backend_for(exp, load_circuit("associative"), seed=0, tick_period_s=0.05)
     assert isinstance(backend, Loihi2Backend)

@@ -11,8 +11,9 @@ Without a Python 3.10 interpreter it says so and exits 2; the tests that need La
 with that reason.
 
 :func:`run_bridge` runs :mod:`snn_rat.backends.lava_bridge` there on recorded sensor
-spikes; :func:`compare_phase` puts Lava, the ``loihi2`` preset
-(:func:`snn_rat.backends.loihi2.replay`) and the recorded Brian2 run side by side.
+spikes (:func:`phase_inputs` takes them from a saved phase); ``benchmarks/lava_agreement.py``
+puts Lava, the ``loihi2`` preset (:func:`snn_rat.backends.loihi2.replay`) and the recorded
+Brian2 run side by side.
 """
 
 from __future__ import annotations
@@ -122,21 +123,6 @@ def run_bridge(nir_path: str | Path, spikes_i: np.ndarray, spikes_t: np.ndarray,
                 elif key.startswith("weights/"):
                     res["weights"][key[8:]] = f[key]
     return res
-
-
-def phase_circuit_nir(run, phase: str, path: str | Path, start_s: float = 0.0) -> Path:
-    """Write the circuit of a saved run as a NIR file (every neuron a ``LIF``) with the
-    plastic weights of the phase's tick at ``start_s`` (s from the phase start)."""
-    from ..export.nir import roundtrip, run_snapshot
-
-    spec, w, _ = run_snapshot(run, "start")
-    ks = spec.plastic_indices()
-    if ks:
-        p = run.phase(phase)
-        k = max(int(np.searchsorted(np.asarray(p.t), start_s + 1e-9, side="right")) - 1, 0)
-        w[ks] = np.asarray(p.stream("plastic_weights"))[k]
-    roundtrip(spec, path, w)
-    return Path(path)
 
 
 def phase_inputs(run, phase: str, circuit, start_s: float = 0.0, duration_s: float | None = None):

@@ -311,3 +311,16 @@ def run_snapshot(run, at: str = "end"):
     labels = spec.plastic_labels()
     return spec, w, {"run": str(run.path), "at": when,
                      "plastic_weights": {lab: float(v) for lab, v in zip(labels, value)}}
+
+
+def write_phase_circuit(run, phase: str, path: str | Path, start_s: float = 0.0) -> Path:
+    """Write the circuit of a saved run as a NIR file (every neuron a ``LIF``) with the
+    plastic weights of the phase's tick at ``start_s`` (s from the phase start)."""
+    spec, w, _ = run_snapshot(run, "start")
+    ks = spec.plastic_indices()
+    if ks:
+        p = run.phase(phase)
+        k = max(int(np.searchsorted(np.asarray(p.t), start_s + 1e-9, side="right")) - 1, 0)
+        w[ks] = np.asarray(p.stream("plastic_weights"))[k]
+    roundtrip(spec, path, w)
+    return Path(path)
