@@ -55,8 +55,13 @@ class AvoidanceController:
     wheel_separation_m: float
     motion_idx: int
     cause_idx: dict[str, tuple[int, ...]]
-    w_static: tuple[float, ...] = ()
+    w_static: tuple[float, ...]
     plastic_in: tuple[tuple[int, int], ...] = ()
+
+    def __post_init__(self):
+        if not self.w_static:
+            raise ValueError("AvoidanceController needs each neuron's weight onto the motion neuron (w_static): "
+                             "build it with AvoidanceController.for_circuit(circuit, ...)")
 
     @classmethod
     def for_circuit(cls, circuit, motion: str, cause_idx: dict[str, tuple[int, ...]], **kw) -> "AvoidanceController":
@@ -96,7 +101,9 @@ class AvoidanceController:
         """Returns ``(state, left, right, event)``: wheel surface speeds (m/s) and the
         avoidance started this tick, if any; ``orient``: the pose is not known (turn on
         the spot to find the landmarks); ``plastic_weights``: the backend's, now."""
-        w_in = self.weights_in(np.asarray(plastic_weights, dtype=float)) if self.w_static else np.ones(len(counts))
+        if len(counts) != len(self.w_static):
+            raise ValueError(f"{len(counts)} spike counts for a controller of {len(self.w_static)} neurons")
+        w_in = self.weights_in(np.asarray(plastic_weights, dtype=float))
         cause = attribute(counts, w_in, self.cause_idx)
         state, v, w, event = bh.step(state, counts[self.motion_idx], cause,
                                      self.cue_bearing(colors), wall, dt_s, self.spec, rng, self.cruise_m_s,
