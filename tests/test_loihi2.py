@@ -88,6 +88,8 @@ def test_the_preset_is_a_key_of_the_fixed_point_format_and_its_widths_are_lavas(
                       ("fixed_point.weight_bits=8", "fixed_point.weight_bits")):
         with pytest.raises(ConfigError, match=key.replace(".", r"\.")):
             load_experiment("associative_learning", ("circuit_backend=fixed_point", "fixed_point.preset=loihi2", item))
+    with pytest.raises(ConfigError, match=r"fixed_point\.preset.*needs circuit_backend"):
+        load_experiment("associative_learning", ("fixed_point.preset=loihi2",))
 
 
 def test_the_closed_loop_learns_in_lavas_arithmetic(tmp_path):
@@ -107,3 +109,55 @@ def test_the_closed_loop_learns_in_lavas_arithmetic(tmp_path):
     exp = load_experiment("associative_learning", over)[0]
     backend = make_backend_for(exp, load_circuit("associative"), seed=0, tick_period_s=0.05)
     assert isinstance(backend, Loihi2Backend)
+
+
+def test_the_preset_reproduces_lavas_own_run_of_a_stress_input_without_lava():
+    """tests/reference/make_lava_golden.py ran Lava 0.10 (fixed_pt) on this input: every
+    spike and the integer weight after every step, through a saturated pre trace."""
+    import nir
+
+    from pathlib import Path
+
+    ref = Path(__file__).parent / "reference"
+    circuit = map_circuit(parse_nir(nir.read(str(ref / "lava_golden.nir"))))
+    with np.load(ref / "lava_golden.npz") as g:
+        out = replay(circuit, input_raster(circuit, g["i"], g["t"], int(g["n_steps"])), rng_seed=int(g["seed"]))
+        for name, steps in out["spikes"].items():
+            assert np.array_equal(steps, g[f"spikes/{name}"]), name
+        plastic = next(d for d in circuit.denses if d.rule is not None)
+        assert np.array_equal(out["weights"][plastic.name], g[f"weights/{plastic.name}"])
+        assert g[f"weights/{plastic.name}"].max() > 5 * g[f"weights/{plastic.name}"][0].max()
+    assert out["spikes"]["motion"].size > 100
+
+
+def test_literals_are_those_lava_accepts():
+    for value in (2.0 ** -7, 0.0117, 0.03, 0.07, 3.0, 100.0):
+        m, e = literal(value)
+        assert 1 <= m <= 7 and -7 <= e <= 8           # Lava refuses |m| > 7 (odd) and e outside -7..8
+        if value >= 4 * 2.0 ** -7:                     # a mantissa of 4-7 is in reach: within 1/8
+            assert abs(np.log(m * 2.0 ** e / value)) < np.log(9 / 8)
+    assert literal(0.0117) == (1, -6)                  # between 2^-7 and 2^-6, nearer 2^-6 in ratio
+
+
+def test_sensor_neurons_keep_the_coded_period_without_a_refractory_period():
+    """Lava's LIF is never refractory; the preset remaps the drive so that the encoder's
+    rates hold, as in the fixed_point backend (10 Hz and up)."""
+    from snn_rat.backends.fixed_point import FixedPointBackend
+    from snn_rat.backends.loihi2 import Loihi2Backend
+    from snn_rat.interface.coding import drive_for_rate
+    from snn_rat.model.circuit import LifParams
+
+    spec = load_circuit("associative")
+    graph = roundtrip(spec)
+    lava_like, chip = Loihi2Backend(spec, graph=graph), FixedPointBackend(spec, graph=graph)
+    k = spec.names.index("grid_0")
+    for rate in (20.0, 50.0, 100.0, 200.0):
+        counts = []
+        for backend in (lava_like, chip):
+            backend.reset()
+            drives = np.zeros(len(spec.names))
+            drives[k] = drive_for_rate(rate, LifParams(), 0.001)
+            backend.set_drives(drives)
+            backend.run(2.0)
+            counts.append(backend.take_spike_counts()[k])
+        assert counts[0] == counts[1] == pytest.approx(2 * rate, abs=1), (rate, counts)

@@ -110,8 +110,8 @@ class FixedPointFormat:
                         "trace_max_spikes", "membrane_headroom_bits", "membrane_rounding"):
                 default = getattr(FixedPointFormat, key)
                 check.that(getattr(self, key) == default, key,
-                           f"is fixed by preset 'loihi2' (Lava's fixed-point models: 8-bit weights, 7-bit traces, "
-                           f"24-bit membrane, 12-bit decays, stochastic rounding); leave it at {default!r} "
+                           f"is not used with preset 'loihi2', whose widths are Lava's (8-bit weights, 7-bit "
+                           f"traces, 24-bit membrane, 12-bit decays, stochastic rounding): remove the key "
                            f"(got {getattr(self, key)!r})")
         for key, lo, hi in (("weight_bits", 2, 16), ("trace_bits", 2, 16), ("membrane_bits", 12, 32),
                             ("decay_bits", 4, 24), ("coefficient_bits", 2, 16)):

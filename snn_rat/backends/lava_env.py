@@ -61,7 +61,7 @@ def find_python310() -> str | None:
 
 def lava_python(env: Path | None = None) -> tuple[str | None, str]:
     """The side environment's interpreter if Lava imports there, else ``None`` and why."""
-    env = Path(env or default_env_dir())
+    env = Path(env or default_env_dir()).resolve()
     py = env / "bin" / "python"
     if not py.exists():
         why = f"no Lava side environment at {env} (make it with: python -m snn_rat.backends.lava_env)"
@@ -70,13 +70,14 @@ def lava_python(env: Path | None = None) -> tuple[str | None, str]:
         return None, why
     out = subprocess.run([str(py), "-c", "import lava.magma, nir"], capture_output=True, text=True, timeout=300)
     if out.returncode != 0:
-        return None, f"{py}: lava-nc does not import ({out.stderr.strip().splitlines()[-1:]})"
+        last = (out.stderr.strip().splitlines() or ["no message"])[-1]
+        return None, f"{py}: lava-nc does not import ({last})"
     return str(py), "ok"
 
 
 def make_env(env: Path | None = None, python: str | None = None) -> Path:
     """Create the side environment (idempotent: an environment where Lava imports is kept)."""
-    env = Path(env or default_env_dir())
+    env = Path(env or default_env_dir()).resolve()
     if lava_python(env)[0]:
         print(f"lava side environment: {env} (present)")
         return env
@@ -110,7 +111,9 @@ def run_bridge(nir_path: str | Path, spikes_i: np.ndarray, spikes_t: np.ndarray,
         np.savez(tmp / "in.npz", i=np.asarray(spikes_i, dtype=np.int64), t=np.asarray(spikes_t, dtype=float),
                  n_steps=int(n_steps))
         envvars = {**os.environ, "PYTHONPATH": str(tmp / "path"), "PYTHONNOUSERSITE": "1"}
-        cmd = [py, "-m", "snn_rat.backends.lava_bridge", "--nir", str(nir_path), "--inputs", str(tmp / "in.npz"),
+        envvars.pop("PYTHONHOME", None)
+        cmd = [py, "-m", "snn_rat.backends.lava_bridge", "--nir", str(Path(nir_path).resolve()),
+               "--inputs", str(tmp / "in.npz"),
                "--out", str(tmp / "out.npz"), "--seed", str(seed)]
         out = subprocess.run(cmd, capture_output=True, text=True, env=envvars, timeout=timeout_s, cwd=tmp)
         if out.returncode != 0:
@@ -150,11 +153,15 @@ def main(argv=None) -> int:
     ap.add_argument("--env", default=None, help=f"where (default {default_env_dir()})")
     ap.add_argument("--python", default=None, help="the Python 3.10 interpreter to use")
     args = ap.parse_args(argv)
+    if (args.python or find_python310()) is None:
+        print("lava side environment: not made: lava-nc 0.10 needs Python 3.10 and none was found "
+              "(set SNN_RAT_PYTHON310 to one)", file=sys.stderr)
+        return 2
     try:
         env = make_env(Path(args.env) if args.env else None, args.python)
-    except RuntimeError as e:
-        print(f"lava side environment: not made: {e}", file=sys.stderr)
-        return 2
+    except (RuntimeError, subprocess.CalledProcessError) as e:
+        print(f"lava side environment: failed: {e}", file=sys.stderr)
+        return 1
     print(f"lava side environment ready: {env}")
     return 0
 

@@ -34,17 +34,22 @@ sum-of-products form::
 
 ``x1`` is the pre trace after this step's pre spike, ``y1 - 1`` the post trace before its
 own spike (the spike form of :mod:`snn_rat.model.oja`).  ``A = m_a 2^e_a`` and
-``B = m_b 2^e_b`` are Lava literals (4-bit mantissa, exponent >= -7); the learning engine
+``B = m_b 2^e_b`` are Lava literals (mantissa 1-7, exponent -7 to 8, what Lava's
+``ProductSeries`` accepts unchanged); the learning engine
 forms each product in a 15-bit accumulator whose weight has 7 fraction bits, shifts the
 ``y1 w`` product right by 5 bits (its factors are 7 + 9 bits wide), and rounds the new
 weight stochastically with one uniform number per step (``ConnVarRandom``, seed 2 in
 Lava).  In the circuit's units::
 
-    eta_eff = m_b 2^(e_b - 5)          (the smallest Lava can hold: 2^-12 = 2.4e-4)
+    eta_eff = m_b 2^(e_b - 5)          (the smallest Lava holds: 2^-12 = 2.4e-4)
     A = eta_eff beta' vth / 2^e         so  dw = eta_eff (x - y w)
 
 so the preset picks ``B`` nearest the circuit's ``eta`` and then the post neuron's ``vth``
-that makes ``A`` a Lava literal exactly (up to the rounding of ``vth``).
+that makes ``A`` a Lava literal exactly (up to the rounding of ``vth``).  The weight is
+bounded by its 8 bits (0-255), not by the rule's ``w_min`` / ``w_max``: Lava's learning
+engine clips to the weight's range only (the default circuit: 255 is ``w = 3.98``, above
+its ``w_max = 3``).  With plasticity off (a frozen phase) the traces still run; only the
+weights stay.
 
 Timing: a sensor spike recorded at step ``s`` is played from a ``RingBuffer`` at Lava's
 time step ``s + 1`` (its steps count from 1) and reaches its target neurons at ``s + 2``
@@ -77,7 +82,9 @@ TRACE_BITS = 7            # learning traces x1, y1: 0..127
 ACC_BITS = 15             # learning accumulator (unsigned width)
 ACC_FRACTION = 7          # the weight is shifted left by 7 in the accumulator
 S_MANT_BITS = 4           # the literal's mantissa counts as 4 bits in the product width
-MIN_LITERAL_EXP = -7      # a literal m 2^e with e < -7 shifts by a negative count: it is 0
+MIN_LITERAL_EXP = -7      # Lava refuses a literal m 2^e with e < -7 ...
+MAX_LITERAL_EXP = 8       # ... or e > 8
+MAX_LITERAL_MANT = 7      # ... or |m| > 7 (an even one it halves first, raising e)
 CONN_RANDOM_SEED = 2      # Lava's ConnVarRandom() default seed
 BIAS_MANT_BITS = 13       # LIF bias: 13-bit signed mantissa ...
 BIAS_EXP_MAX = 7          # ... shifted left by a 3-bit exponent
@@ -163,18 +170,19 @@ class Loihi2Circuit:
 
 
 def literal(value: float) -> tuple[int, int]:
-    """``value > 0`` as a Lava literal ``m 2^e`` (``1 <= m <= 15``, ``e >= -7``), nearest
-    in ratio; refuses a value below the smallest literal, which Lava would make 0."""
+    """``value > 0`` as a Lava literal ``m 2^e`` (``1 <= m <= 7``, ``-7 <= e <= 8``, the
+    scaling constants Lava's ``ProductSeries`` accepts unchanged), nearest in ratio;
+    refuses a value below half the smallest, ``2^-7``."""
     best = None
-    for e in range(MIN_LITERAL_EXP, 16):
+    for e in range(MIN_LITERAL_EXP, MAX_LITERAL_EXP + 1):
         m = int(round(value / 2.0 ** e))
-        if 1 <= m < (1 << S_MANT_BITS):
+        if 1 <= m <= MAX_LITERAL_MANT:
             err = abs(math.log(m * 2.0 ** e / value))
             if best is None or err < best[0] - 1e-12:
                 best = (err, m, e)
     if best is None:
         raise ValueError(f"{value:g} is below Lava's smallest learning-rule literal 2^{MIN_LITERAL_EXP} "
-                         f"(a smaller exponent shifts by a negative count, which numpy makes 0)")
+                         f"(Lava refuses a smaller exponent)")
     return best[1], best[2]
 
 
@@ -248,6 +256,9 @@ def map_circuit(nir_circuit, inputs: str = "spikes", max_vth: int = (1 << VTH_BI
             # a driven input neuron: its bias for max_drive, vth 2^6 dv / 4096 * I, must fit
             vth_cap = min(vth_cap, int(bias_top / ((1 << VTH_SHIFT) * dv / 4096.0 * max_drive)))
         plastic_in = [k for k in ks_in if k in plastic]
+        if len(plastic_in) > 1:
+            raise ValueError(f"LIF process {key}: {len(plastic_in)} plastic synapses onto one neuron; the loihi2 "
+                             f"preset maps one (its rule's literal fixes the neuron's vth)")
         if plastic_in:
             k = plastic_in[0]
             p = plastic[k]
@@ -255,8 +266,8 @@ def map_circuit(nir_circuit, inputs: str = "spikes", max_vth: int = (1 << VTH_BI
             eta_eff = b_mant * 2.0 ** (b_exp - 5)
             # vth / 2^e = A / (eta_eff beta): take the largest literal A whose w_max fits 8 bits
             a_top = ((1 << WEIGHT_BITS) - 1) * eta_eff / p["w_max"]
-            cands = [(m * 2.0 ** e, m, e) for e in range(MIN_LITERAL_EXP, 8) for m in range(1, 16)
-                     if m * 2.0 ** e <= a_top]
+            cands = [(m * 2.0 ** e, m, e) for e in range(MIN_LITERAL_EXP, MAX_LITERAL_EXP + 1)
+                     for m in range(1, MAX_LITERAL_MANT + 1) if m * 2.0 ** e <= a_top]
             if not cands:
                 raise ValueError(f"plastic synapse {names[c.pre[k]]}->{names[c.post[k]]}: no learning-rule "
                                  f"literal fits w_max = {p['w_max']} in 8-bit weights")
@@ -572,12 +583,27 @@ class Loihi2Backend(FixedPointBackend):
         self.learning = bool(learning)
 
     def set_drives(self, values: np.ndarray) -> None:
-        """Every neuron's drive ``I`` (spec order), as Lava's ``bias_mant << bias_exp``."""
+        """Every neuron's drive ``I`` (spec order), as Lava's ``bias_mant << bias_exp``.
+
+        The encoder's drive is for the circuit's neuron, refractory for ``t_ref`` after a
+        spike (``v`` held for ``R - 1`` steps, ``R = t_ref / dt``, as Brian2 and the
+        ``fixed_point`` backend hold it); Lava's LIF is never refractory, so a drive above
+        threshold is remapped to keep the period asked for: with
+        ``q = ln((I - v_reset) / (I - theta))`` (the climb from reset to threshold, in
+        ``tau_m``), ``q' = q + (R - 1) dt / tau_m`` and ``I' = (theta e^q' - v_reset) / (e^q' - 1)``."""
         values = np.asarray(values, dtype=float)
         self._drive = values.copy()
+        c = self.circuit
         bias = self.engine.bias
         for f, s in enumerate(self._spec_of):
-            bias[f] = bias_of(float(values[s]), self._lif_of[f])
+            i = float(values[s]) + float(c.v_leak[s])
+            theta, reset, ref = float(c.v_threshold[s]), float(c.v_reset[s]), float(c.refractory_s[s])
+            held = max(int(round(ref / self.dt_s)) - 1, 0)
+            if held and i > theta:
+                q = math.log((i - reset) / (i - theta)) + held * self.dt_s / float(c.tau_s[s])
+                eq = math.exp(min(q, 700.0))
+                i = (theta * eq - reset) / (eq - 1.0)
+            bias[f] = bias_of(i, self._lif_of[f])
 
     def _weight(self, k: int) -> float:
         d, row, col = self._where[k]

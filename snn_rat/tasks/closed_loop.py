@@ -121,6 +121,9 @@ class ClosedLoopExperiment:
         check.that(self.seed >= 0, "seed", f"must be >= 0 (got {self.seed})")
         check.that(self.circuit_backend in BACKENDS, "circuit_backend",
                    f"must be one of {tuple(sorted(BACKENDS))} (got {self.circuit_backend!r})")
+        check.that(self.fixed_point.preset == "custom" or self.circuit_backend == "fixed_point",
+                   "fixed_point.preset", f"= {self.fixed_point.preset!r} needs circuit_backend = \"fixed_point\" "
+                   f"(got {self.circuit_backend!r})")
         check.that(len(self.phases) > 0, "phases", "must define at least one phase")
         if self.dt_s is not None:
             check.that(self.dt_s > 0, "dt_s", f"must be > 0 (got {self.dt_s})")
