@@ -161,3 +161,28 @@ def test_sensor_neurons_keep_the_coded_period_without_a_refractory_period():
             backend.run(2.0)
             counts.append(backend.take_spike_counts()[k])
         assert counts[0] == counts[1] == pytest.approx(2 * rate, abs=1), (rate, counts)
+
+
+def test_the_closed_loop_backend_keeps_the_protocol_and_its_weights():
+    from snn_rat.backends import Backend
+    from snn_rat.backends.loihi2 import Loihi2Backend
+
+    spec = load_circuit("associative")
+    backend = Loihi2Backend(spec, graph=roundtrip(spec))
+    assert isinstance(backend, Backend)
+    w = np.array(spec.initial_weights(), dtype=float)
+    k = spec.plastic_indices()[0]
+    w[k] = 1.0
+    backend.reset(w, learning=True)
+    got = backend.weights()
+    step = float(backend.lava.weight_value(next(d for d in backend.lava.denses if d.rule), 0, 0, 1))
+    assert np.all(np.abs(got - w) <= np.maximum(step, 0.01 * w)), (got, w)   # within one 8-bit step
+    assert backend.plastic_weights()[0] == pytest.approx(got[k])
+    snap = backend.snapshot()
+    assert set(snap) >= {"t_s", "v", "I", "weights", "pre_trace", "post_trace"}
+    with pytest.raises(ValueError, match="excitatory"):
+        backend.reset(-w)
+    # a tick that stops the run ends it after the step under way
+    backend.reset(w)
+    backend.run(1.0, tick=lambda t: backend.stop() if t >= 0.2 else None)
+    assert backend.t == pytest.approx(0.201)
