@@ -39,6 +39,7 @@ HOMES = {
     "snntorch": ("backends/snntorch_replay.py", "backends/nir_importers.py"),
     "norse": ("backends/nir_importers.py",),
     "nirtorch": ("backends/nir_importers.py",),
+    "lava": ("backends/lava_bridge.py",),
     "dask": ("sweep.py",),
     "distributed": ("sweep.py",),
     "scipy": ("analysis/stats.py",),

@@ -164,6 +164,15 @@ class NirCircuit:
     plastic: tuple[dict, ...]      # each: synapse index k, eta, tau_pre_s, tau_post_s, w_min, w_max
 
 
+def read_graph(graph):
+    """``graph`` itself, or the NIR graph read (``nir.read``) from a file path."""
+    if isinstance(graph, (str, Path)):
+        import nir
+
+        return nir.read(str(graph))
+    return graph
+
+
 def parse_nir(graph) -> NirCircuit:
     """The circuit of an exported NIR graph (``layout = "populations"``, ``inputs =
     "drives"``: every neuron a ``LIF`` node).  Weights come from the ``Linear`` nodes,
@@ -285,11 +294,7 @@ class FixedPointBackend:
         if graph is None:
             raise ValueError("the fixed_point backend is built from the circuit's NIR graph: pass graph= (a "
                              "nir.NIRGraph or a NIR file; snn_rat.export.nir.roundtrip(spec) writes and reads one)")
-        if isinstance(graph, (str, Path)):
-            import nir
-
-            graph = nir.read(str(graph))
-        self.circuit = c = parse_nir(graph)
+        self.circuit = c = parse_nir(read_graph(graph))
         if spec is not None and tuple(spec.names) != c.names:
             raise ValueError(f"the NIR graph's neurons {c.names} are not the circuit's {tuple(spec.names)}")
         self.fmt = fmt or FixedPointFormat()

@@ -96,9 +96,7 @@ def run_lava(circuit, rasters: dict, rng_seed: int = 0) -> dict:
 
 
 def main(argv=None) -> int:
-    import nir
-
-    from .fixed_point import parse_nir
+    from .fixed_point import parse_nir, read_graph
     from .loihi2 import input_raster, map_circuit
 
     ap = argparse.ArgumentParser(prog="python -m snn_rat.backends.lava_bridge", description=__doc__.split("\n\n")[0])
@@ -107,7 +105,7 @@ def main(argv=None) -> int:
     ap.add_argument("--out", required=True, help="npz to write")
     ap.add_argument("--seed", type=int, default=0, help="the learning rule's rng_seed")
     args = ap.parse_args(argv)
-    circuit = map_circuit(parse_nir(nir.read(args.nir)))
+    circuit = map_circuit(parse_nir(read_graph(args.nir)))
     with np.load(args.inputs) as f:
         rasters = input_raster(circuit, f["i"], f["t"], int(f["n_steps"]))
     t0 = time.perf_counter()

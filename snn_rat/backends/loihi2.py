@@ -64,12 +64,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
 from . import SpikeTrains
-from .fixed_point import FixedPointBackend, parse_nir
+from .fixed_point import FixedPointBackend, parse_nir, read_graph
 
 DECAY_SHIFT = 12          # decays are 12-bit: v * (4096 - dv) >> 12
 UV_BITS = 24              # u and v are 24-bit signed
@@ -528,11 +527,7 @@ class Loihi2Backend(FixedPointBackend):
         if graph is None:
             raise ValueError("the loihi2 preset is built from the circuit's NIR graph: pass graph= (a nir.NIRGraph "
                              "or a NIR file)")
-        if isinstance(graph, (str, Path)):
-            import nir
-
-            graph = nir.read(str(graph))
-        c = parse_nir(graph)
+        c = parse_nir(read_graph(graph))
         if spec is not None and tuple(spec.names) != c.names:
             raise ValueError(f"the NIR graph's neurons {c.names} are not the circuit's {tuple(spec.names)}")
         if dt_s is not None and abs(float(dt_s) - c.dt_s) > 1e-12:
