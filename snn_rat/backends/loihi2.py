@@ -2,7 +2,8 @@
 models, so that this project and Lava's Loihi 2 simulation can be compared step for step.
 
 Lava (``lava-nc`` 0.10, the public toolchain for Loihi 2) simulates a chip with three
-process models, whose integer arithmetic this module reproduces in numpy:
+process models, whose integer arithmetic this module reproduces in plain Python integers
+(:class:`Engine`, shared by :func:`replay` and the closed-loop :class:`Loihi2Backend`):
 
 ``LIF`` (``PyLifModelBitAcc``), per step ``t``::
 
@@ -58,6 +59,11 @@ spikes take one step in both.  So a spike at Lava's time step ``T`` is Brian2's 
 ``T - 1``, the numbering :func:`replay` returns.  The colour spike that a motion spike
 follows is one step older in Lava than in Brian2, so its trace has decayed once more at
 the update (``exp(-1/500)``: 0.2%).
+
+In the closed loop (:class:`Loihi2Backend`) the sensor neurons are ``LIF`` processes too,
+driven by ``bias_mant << bias_exp`` (13-bit signed mantissa, exponent 0-7), their drives
+remapped for a neuron that is never refractory (:meth:`Loihi2Backend.set_drives`); a
+sensor spike then reaches its targets one step later, as in Brian2.
 """
 
 from __future__ import annotations
