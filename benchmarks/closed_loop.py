@@ -88,7 +88,8 @@ def main() -> None:
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="override an experiment key, e.g. localisation=odometry")
     args = ap.parse_args()
-    exp = load_experiment("associative_learning", tuple(args.set))[0]
+    backend_set = ("circuit_backend=fixed_point",) if args.backend == "fixed_point" else ()
+    exp = load_experiment("associative_learning", backend_set + tuple(args.set))[0]
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}; "
           f"world {'in this process' if args.local else 'in its own process'}")
     order = [args.backend] + (["brian2"] if args.backend != "brian2" else [])
