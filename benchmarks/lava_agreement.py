@@ -44,11 +44,14 @@ def main() -> None:
     ap.add_argument("--json", default=None, help="also write the numbers to this file")
     args = ap.parse_args()
     table = []
-    tmp = Path(tempfile.mkdtemp(prefix="lava_agreement_"))
+    tmpdir = tempfile.TemporaryDirectory(prefix="lava_agreement_")
+    tmp = Path(tmpdir.name)
     for n_run, path in enumerate(args.runs):
         run = load_run(path)
         nir_path = write_phase_circuit(run, args.phase, tmp / f"circuit_{n_run}.nir")
-        circuit = map_circuit(parse_nir(nir.read(str(nir_path))))
+        nir_circuit = parse_nir(nir.read(str(nir_path)))
+        circuit = map_circuit(nir_circuit)
+        plastic_ks = [p["k"] for p in nir_circuit.plastic]     # the order of the run's plastic_weights
         si, st, n_steps, brian = phase_inputs(run, args.phase, circuit, 0.0, args.seconds)
         t0 = time.perf_counter()
         mine = replay(circuit, input_raster(circuit, si, st, n_steps), rng_seed=int(run.info["seed"]))
@@ -63,14 +66,13 @@ def main() -> None:
               f"{'Lava vs Brian2 0/1/2 ms':>24s}")
         for nm in mine["spikes"]:
             a, b, ref = lava["spikes"][nm], mine["spikes"][nm], brian[nm]
-            same = matched_share(a * dt, b * dt, 0.0) if a.size or b.size else 1.0
+            same = matched_share(a * dt, b * dt, 0.0)
             vs = [matched_share(ref * dt, a * dt, k * dt) for k in (0, 1, 2)]
             row["neurons"][nm] = {"lava": int(a.size), "preset": int(b.size), "same_step": same,
                                   "identical": bool(np.array_equal(a, b)), "brian2": int(ref.size),
                                   "lava_vs_brian2": vs}
             print(f"  {nm:10s} {a.size:6d} {b.size:6d} {100 * same:8.1f}% {ref.size:6d} "
                   f"{100 * vs[0]:7.1f} {100 * vs[1]:6.1f} {100 * vs[2]:6.1f} %")
-        labels = [str(x) for x in run.phase(args.phase)["plastic_labels"]]
         rec_w = np.asarray(run.phase(args.phase).stream("plastic_weights"))
         tick_t = np.asarray(run.phase(args.phase).t)
         for d in circuit.denses:
@@ -78,8 +80,7 @@ def main() -> None:
                 continue
             wl, wm = lava["weights"][d.name][:, 0, 0], mine["weights"][d.name][:, 0, 0]
             diff = np.flatnonzero(wl != wm)
-            label = next((k for k, lab in enumerate(labels) if lab.replace(" ", "") in
-                          (d.name.replace("_to_", "->"), d.name)), 0)
+            label = plastic_ks.index(d.entries[0][2])
             # the recorded weight at tick k is the weight at the tick's start: Lava's after step k*per - 1
             per = int(round((tick_t[1] - tick_t[0]) / dt)) if tick_t.size > 1 else 50
             ks = np.arange(tick_t.size)
@@ -98,6 +99,7 @@ def main() -> None:
                   f"as w: Lava {r['lava_end']:.4f}, preset {r['preset_end']:.4f}, Brian2 {r['brian2_end']:.4f} "
                   f"(one step {r['weight_step']:.4f}; largest |Lava - Brian2| at a tick {r['max_abs_vs_brian2']:.4f})")
         table.append(row)
+    tmpdir.cleanup()
     if args.json:
         Path(args.json).write_text(json.dumps(table, indent=1))
 

@@ -77,13 +77,12 @@ def run_lava(circuit, rasters: dict, rng_seed: int = 0) -> dict:
     anchor = next(iter(lifs.values()))
     anchor.run(condition=RunSteps(num_steps=n_steps), run_cfg=Loihi2SimCfg(select_tag="fixed_pt"))
     try:
-        spikes, lava_steps = {}, {}
+        spikes = {}
         for p in circuit.lifs:
             data = np.asarray(spike_mon[p.name].get_data()[p.name]["s_out"]).reshape(n_steps, -1)
             for j, nm in enumerate(p.neurons):
-                steps = np.flatnonzero(data[:, j] > 0) + 1          # Lava's time steps start at 1
-                lava_steps[nm] = steps.astype(np.int64)
-                spikes[nm] = steps.astype(np.int64) - 1
+                # Lava's time steps start at 1; step T is Brian2's T - 1
+                spikes[nm] = np.flatnonzero(data[:, j] > 0).astype(np.int64)
         weights = {}
         for name, m in weight_mon.items():
             d = next(x for x in circuit.denses if x.name == name)
@@ -91,8 +90,7 @@ def run_lava(circuit, rasters: dict, rng_seed: int = 0) -> dict:
                 (n_steps,) + d.weights.shape)
     finally:
         anchor.stop()
-    return {"spikes": spikes, "lava_steps": lava_steps, "weights": weights,
-            "final_weights": {k: w[-1].copy() for k, w in weights.items()}}
+    return {"spikes": spikes, "weights": weights}
 
 
 def main(argv=None) -> int:

@@ -69,7 +69,7 @@ sensor spike then reaches its targets one step later, as in Brian2.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -78,6 +78,7 @@ from .fixed_point import FixedPointBackend, parse_nir, read_graph
 
 DECAY_SHIFT = 12          # decays are 12-bit: v * (4096 - dv) >> 12
 UV_BITS = 24              # u and v are 24-bit signed
+V_MAX = (1 << (UV_BITS - 1)) - 1
 VTH_BITS = 17             # vth is 17-bit unsigned, shifted left by 6
 VTH_SHIFT = 6
 ACT_SHIFT = 6             # a_in is shifted left by 6 before it joins u
@@ -104,6 +105,11 @@ class LifProcess:
     tau_s: float
     dv: int
     vth: int
+
+    @property
+    def beta(self) -> float:
+        """``beta' = (4096 - dv) / 4096``: the share of ``v`` one step's decay keeps."""
+        return (4096 - self.dv) / 4096.0
 
 
 @dataclass(frozen=True)
@@ -149,7 +155,6 @@ class Loihi2Circuit:
     sources: dict[str, tuple[str, ...]]
     lifs: tuple[LifProcess, ...]
     denses: tuple[DenseProcess, ...]
-    process_of: dict[str, tuple[str, int]] = field(default_factory=dict)   # neuron -> (process, index)
 
     def lif(self, name: str) -> LifProcess:
         return next(p for p in self.lifs if p.name == name)
@@ -157,21 +162,7 @@ class Loihi2Circuit:
     def weight_value(self, dense: DenseProcess, row: int, col: int, w_int) -> np.ndarray:
         """The circuit's jump weight ``w`` of the integer weight ``W`` of ``dense[row, col]``."""
         post = self.lif(dense.post)
-        beta = (4096 - post.dv) / 4096.0
-        return np.asarray(w_int, dtype=float) * 2.0 ** dense.weight_exp / (beta * post.vth)
-
-    def summary(self) -> dict:
-        """The mapping in numbers (for docs and the comparison's header)."""
-        out = {"lif": {p.name: {"neurons": list(p.neurons), "tau_s": p.tau_s, "dv": p.dv, "vth": p.vth}
-                       for p in self.lifs},
-               "dense": {}}
-        for d in self.denses:
-            entry = {"pre": d.pre, "post": d.post, "weight_exp": d.weight_exp, "weights": d.weights.tolist()}
-            if d.rule is not None:
-                entry["dw"] = d.rule.dw
-                entry.update(x_tau=d.rule.x_tau, y_tau=d.rule.y_tau, eta=d.rule.eta, eta_eff=d.rule.eta_eff)
-            out["dense"][d.name] = entry
-        return out
+        return np.asarray(w_int, dtype=float) * 2.0 ** dense.weight_exp / (post.beta * post.vth)
 
 
 def literal(value: float) -> tuple[int, int]:
@@ -234,16 +225,11 @@ def map_circuit(nir_circuit, inputs: str = "spikes", max_vth: int = (1 << VTH_BI
             if len(vals) > 1 or vals != want:
                 raise ValueError(f"LIF process {key}: the loihi2 preset maps v_rest = v_reset = 0, a threshold "
                                  f"of 1 and one time constant per process (got {attr} {sorted(vals)})")
-    process_of: dict[str, tuple[str, int]] = {}
-    for key, members in sources.items():
-        for j, nm in enumerate(members):
-            process_of[nm] = (key, j)
-    for key, members in groups.items():
-        for j, i in enumerate(members):
-            process_of[names[i]] = (key, j)
+    process_of = {nm: key for key, members in sources.items() for nm in members}   # neuron -> its process
+    process_of.update({names[i]: key for key, members in groups.items() for i in members})
     conns: dict[tuple[str, str, int | None], list[int]] = {}
     for k in range(len(c.pre)):
-        pre_p, post_p = process_of[names[c.pre[k]]][0], process_of[names[c.post[k]]][0]
+        pre_p, post_p = process_of[names[c.pre[k]]], process_of[names[c.post[k]]]
         conns.setdefault((pre_p, post_p, k if k in plastic else None), []).append(k)
     lifs = []
     rules: dict[int, Rule] = {}
@@ -291,7 +277,7 @@ def map_circuit(nir_circuit, inputs: str = "spikes", max_vth: int = (1 << VTH_BI
     denses = []
     for (pre_p, post_p, kp), ks in conns.items():
         post = lif_by[post_p]
-        beta = (4096 - post.dv) / 4096.0
+        beta = post.beta
         pre_members = sources.get(pre_p) or list(lif_by[pre_p].neurons)
         tops = [plastic[k]["w_max"] if k in plastic else c.weights[k] for k in ks]
         top = max(tops) * beta * post.vth
@@ -309,7 +295,7 @@ def map_circuit(nir_circuit, inputs: str = "spikes", max_vth: int = (1 << VTH_BI
         denses.append(DenseProcess(name=name, pre=pre_p, post=post_p, weights=W, weight_exp=e,
                                    rule=rules.get(kp) if kp is not None else None, entries=tuple(entries)))
     return Loihi2Circuit(names=names, dt_s=c.dt_s, sources={k: tuple(v) for k, v in sources.items()},
-                         lifs=tuple(lifs), denses=tuple(denses), process_of=process_of)
+                         lifs=tuple(lifs), denses=tuple(denses))
 
 
 def quantise(w: float, scale: float, exp: int) -> int:
@@ -412,7 +398,7 @@ class Engine:
         self.t += 1
         c = self.circuit
         v, a, theta, bias = self.v, self._a, self._theta, self.bias
-        vmax = (1 << (UV_BITS - 1)) - 1
+        vmax = V_MAX
         fired_by: dict[str, list[bool]] = {}
         fired = []
         for p in c.lifs:
@@ -497,7 +483,7 @@ def replay(circuit: Loihi2Circuit, rasters: dict, rng_seed: int = 0, record_weig
 
     Returns ``spikes``: neuron name -> spike steps in Brian2's numbering (Lava's time step
     minus 1); ``weights``: plastic connection name -> integer weight after every step
-    ``(n_steps, n_post, n_pre)``; ``lava_steps``: Lava's time steps of the same spikes.
+    ``(n_steps, n_post, n_pre)``.
     """
     n_steps = next(iter(rasters.values())).shape[1]
     eng = Engine(circuit, rng_seed)
@@ -511,9 +497,7 @@ def replay(circuit: Loihi2Circuit, rasters: dict, rng_seed: int = 0, record_weig
             spikes[eng.flat_names[i]].append(eng.t)
         for name in w_hist:
             w_hist[name][s] = eng.W[name]
-    return {"spikes": {nm: np.array(s, dtype=np.int64) - 1 for nm, s in spikes.items()},
-            "lava_steps": {nm: np.array(s, dtype=np.int64) for nm, s in spikes.items()},
-            "weights": w_hist, "final_weights": {k: np.array(v) for k, v in eng.W.items()}}
+    return {"spikes": {nm: np.array(s, dtype=np.int64) - 1 for nm, s in spikes.items()}, "weights": w_hist}
 
 
 # --------------------------------------------------------------------------- the closed loop
@@ -547,7 +531,6 @@ class Loihi2Backend(FixedPointBackend):
         self._seed, self._seeding = seed, seeding
         self.engine = Engine(self.lava)
         self._spec_of = [c.names.index(nm) for nm in self.engine.flat_names]
-        self._flat_of = {s: f for f, s in enumerate(self._spec_of)}
         self._lif_of = [p for p in self.lava.lifs for _ in p.neurons]
         self._where: dict[int, tuple[DenseProcess, int, int]] = {}
         for d in self.lava.denses:
@@ -574,7 +557,7 @@ class Loihi2Backend(FixedPointBackend):
             post = self.lava.lif(d.post)
             W = np.zeros_like(d.weights)
             for row, col, k in d.entries:
-                W[row, col] = quantise(w[k], (4096 - post.dv) / 4096.0 * post.vth, d.weight_exp)
+                W[row, col] = quantise(w[k], post.beta * post.vth, d.weight_exp)
             ints[d.name] = W
         self.engine.rng_seed = rng_seed
         self.engine.reset(ints)
