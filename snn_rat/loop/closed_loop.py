@@ -221,11 +221,16 @@ class ClosedLoop:
                                                          self.T, ps.rng, orient=not localised,
                                                          plastic_weights=plastic_w)
         ps.state = state
+        # the world steps under the new command while this process codes the drives of the
+        # coming neural steps and records the tick: only the command waits on the observation
         c2 = clock()
+        self.world.start_step(left, right)
+        ps.pending = True
+        c3 = clock()
         fractions = {c: b.fraction for c, b in percept.colors.items()}
         rates = self.encoder.rates((pose.x, pose.y), obs.imu.peak, fractions, vibration_on=ps.vibration_on)
         self.backend.set_drives(self.encoder.drives(rates))
-        c3 = clock()
+        c4 = clock()
         tp = info.true_pose
         rec = ps.ticks
         rec["t"][k] = obs.t
@@ -254,16 +259,13 @@ class ClosedLoop:
                   "vibration_peak": float(rec["vibration_peak"][k - 1]) if k else 0.0}
             ev.update({f"{c}_fraction": f for c, f in fractions.items()})
             ps.events.append(ev)
-        c4 = clock()
-        self.world.start_step(left, right)
-        ps.pending = True
         ps.k = k + 1
         c5 = clock()
         tm = ps.timing
-        tm["world_wait"] = tm.get("world_wait", 0.0) + (c1 - c0) + (c5 - c4)
+        tm["world_wait"] = tm.get("world_wait", 0.0) + (c1 - c0) + (c3 - c2)
         tm["decode"] = tm.get("decode", 0.0) + (c2 - c1) - t_loc
-        tm["coding"] = tm.get("coding", 0.0) + (c3 - c2)
-        tm["recording"] = tm.get("recording", 0.0) + (c4 - c3)
+        tm["coding"] = tm.get("coding", 0.0) + (c4 - c3)
+        tm["recording"] = tm.get("recording", 0.0) + (c5 - c4)
         if ps.progress is not None and (k + 1) % 20 == 0:
             ps.progress(ps.name, (k + 1) * self.T, ps.n * self.T, time.perf_counter() - ps.wall0)
 

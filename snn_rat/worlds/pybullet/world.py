@@ -136,6 +136,7 @@ class World:
         self._wheels = (self.robot.joint(spec.left_wheel_joint), self.robot.joint(spec.right_wheel_joint))
         self._cmd = np.zeros(2)  # wheel surface speeds actually applied (after the ramp)
         self._target = np.zeros(2)
+        self._sent: tuple[float, float] | None = None  # the wheel target last sent to the motors
 
         reach = 2 * self.arena.radius_m + 2 * self.arena.wall_thickness_m + 0.5
         self.lidar = Lidar(spec.lidar, seeding.rng(seed, "lidar"), cast_m=reach)
@@ -212,10 +213,13 @@ class World:
         inv_r = 1.0 / spec.wheel_radius_m
         cl, cr = float(self._cmd[0]), float(self._cmd[1])
         tl, tr = float(self._target[0]), float(self._target[1])
+        sent = self._sent
         for k in range(self.steps_per_tick):
             cl += min(dv, max(-dv, tl - cl))  # the motor controller's acceleration ramp
             cr += min(dv, max(-dv, tr - cr))
-            set_motors(body, joints, mode, targetVelocities=[cl * inv_r, cr * inv_r], forces=forces)
+            if (cl, cr) != sent:  # a motor keeps its target: send only a new one
+                set_motors(body, joints, mode, targetVelocities=[cl * inv_r, cr * inv_r], forces=forces)
+                sent = (cl, cr)
             step_sim()
             t_step = (self.tick * self.steps_per_tick + k + 1) * spec.physics.step_s
             imu_after(c, self.robot, t_step)
@@ -224,6 +228,7 @@ class World:
                 wall = wall or other in self._wall_ids
                 bumper = bumper or other in self._bumper_ids
         self._cmd = np.array([cl, cr])
+        self._sent = sent
         # encoders read at the control rate; heading from the gyro samples of this tick
         self.odometry.update(*self._wheel_angles(), gyro_dtheta=self.imu.pending_yaw_change())
         self.tick += 1
