@@ -141,3 +141,25 @@ def test_the_encoder_computes_every_neuron_at_once_bit_for_bit_as_one_by_one():
         assert np.array_equal(r[enc.grid_idx], [float(grid_rate(xy, c)) for c in enc.grid_cells])
         want = [float(drive_for_rate(r[k], enc.lif[k], spec.dt_s)) if r[k] > 0 else 0.0 for k in range(len(r))]
         assert np.array_equal(enc.drives(r), want)
+
+
+def test_an_avoidance_place_memory_starts_turns_back_by_place_turn_deg():
+    angles = np.radians(np.arange(-135, 136))
+    open_field = wall_steer(angles, np.full(angles.shape, 2.0), 20.0)
+    spec = bh.BehaviourSpec(turn_deg=(120.0, 130.0), place_turn_deg=(175.0, 180.0))
+
+    def turn_deg(cause, seed):
+        st, v, w, ev = bh.step(bh.BehaviourState(), 1, cause, math.nan, open_field, 0.05, spec,
+                               np.random.default_rng(seed), CRUISE)
+        assert ev.cause == cause and st.mode == "turn"
+        return math.degrees(st.turn_s * spec.turn_rate_rad_s)
+
+    place = [turn_deg("place", s) for s in range(20)]
+    other = [turn_deg(c, s) for s in range(20) for c in ("color", "other")]
+    assert 175.0 <= min(place) and max(place) <= 180.0
+    assert 120.0 <= min(other) and max(other) <= 130.0
+    # the same draws as before: a cause other than place is bit for bit the default's turn
+    default = bh.BehaviourSpec(turn_deg=(120.0, 130.0))
+    st, *_ = bh.step(bh.BehaviourState(), 1, "color", math.nan, open_field, 0.05, default,
+                     np.random.default_rng(3), CRUISE)
+    assert math.degrees(st.turn_s * spec.turn_rate_rad_s) == turn_deg("color", 3)

@@ -13,7 +13,9 @@ with ``b`` the wheel separation.
   (``vibration``, ``color``, ``place`` or ``other``) the caller names from the tick's input
   (:func:`snn_rat.control.avoidance.attribute`).  After a bump the robot first backs off for
   ``backup_s``; then it turns on the spot, away from the colour's bearing if it sees the
-  colour (else in a random direction), by an angle drawn from ``turn_deg``; then it drives
+  colour (else in a random direction), by an angle drawn from ``turn_deg``
+  (``place_turn_deg`` when place memory caused it: a place neuron says where, not which
+  way, so the robot turns back the way it came); then it drives
   straight for ``escape_s`` before exploring again.  Motion spikes during an avoidance do
   not start another one.
 - **orient**: while the robot does not know where it is (a random start, the pose
@@ -48,6 +50,7 @@ class BehaviourSpec:
     backup_speed_m_s: float = 0.15
     turn_rate_rad_s: float = 2.5
     turn_deg: tuple[float, float] = (120.0, 180.0)
+    place_turn_deg: tuple[float, float] = (120.0, 180.0)
     escape_s: float = 1.5
     orient_rate_rad_s: float = 1.2
 
@@ -55,8 +58,10 @@ class BehaviourSpec:
         check.positive(self, "tau_turn_s", "wall_distance_m", "wall_sector_deg",
                        "turn_rate_rad_s", "trigger_spikes", "orient_rate_rad_s")
         check.non_negative(self, "turn_std_rad_s", "backup_s", "backup_speed_m_s", "escape_s", "wall_turn_rad_s")
-        check.that(0 < self.turn_deg[0] <= self.turn_deg[1] <= 360, "turn_deg",
-                   f"must be [min, max] with 0 < min <= max <= 360 (got {list(self.turn_deg)})")
+        for key in ("turn_deg", "place_turn_deg"):
+            lo_hi = getattr(self, key)
+            check.that(len(lo_hi) == 2 and 0 < lo_hi[0] <= lo_hi[1] <= 360, key,
+                       f"must be [min, max] with 0 < min <= max <= 360 (got {list(lo_hi)})")
 
 
 @dataclass(frozen=True)
@@ -91,7 +96,7 @@ def step(state: BehaviourState, motion_spikes: float, cause: str, color_bearing:
             sign = -1.0 if color_bearing > 0 else 1.0  # turn away from the cue
         else:
             sign = 1.0 if rng.random() < 0.5 else -1.0
-        angle = math.radians(rng.uniform(*spec.turn_deg))
+        angle = math.radians(rng.uniform(*(spec.place_turn_deg if cause == "place" else spec.turn_deg)))
         turn_s = angle / spec.turn_rate_rad_s
         if cause == "vibration" and spec.backup_s > 0:
             state = BehaviourState("backup", spec.backup_s, sign, 0.0, turn_s)
