@@ -14,8 +14,9 @@ with ``b`` the wheel separation.
   (:func:`snn_rat.control.avoidance.attribute`).  After a bump the robot first backs off for
   ``backup_s``; then it turns on the spot, away from the colour's bearing if it sees the
   colour (else in a random direction), by an angle drawn from ``turn_deg``
-  (``place_turn_deg`` when place memory caused it: a place neuron says where, not which
-  way, so the robot turns back the way it came); then it drives
+  (``place_turn_deg`` when place memory caused it, the same by default: a place neuron
+  says where, not which way, and ``[175, 180]`` turns the robot back the way it came);
+  then it drives
   straight for ``escape_s`` before exploring again.  Motion spikes during an avoidance do
   not start another one.
 - **orient**: while the robot does not know where it is (a random start, the pose
