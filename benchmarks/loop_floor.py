@@ -5,19 +5,23 @@ Run: ``python benchmarks/loop_floor.py [--repeats 5] [--dt 0.001]``.
 Within one control tick (50 ms of robot time) the world process steps the robot under
 the command of the last tick while the main process runs the neural steps; the command
 of the next tick needs the observation this step makes.  Whatever the code around them,
-a tick therefore costs at least the larger of
+a tick therefore costs at least the largest of
 
 - **the world's own C++ work** of a tick: ``steps_per_tick`` bare ``stepSimulation``
   calls, plus the LiDAR's ``rayTestBatch`` and the camera's ``getCameraImage`` each
   times the share of ticks that take them (10 Hz of a 20 Hz tick: one half), with no
   Python around them; the main process's per-tick work (perception, the pose estimate,
-  the controller, sensor coding) comes on top of it, since the next command needs it;
+  the controller) comes on top of it, since the next command needs it;
 - **the neural network alone**: the default circuit's Brian2 network run for 10 s with
-  a do-nothing tick, no world, no coding.
+  a do-nothing tick, no world, no coding;
+- and, since the loop keeps two processes busy at once, **their sum** shared perfectly
+  between (at most) two cores.
 
-Both are printed as milliseconds per tick and as the real-time factor they bound
-(50 ms divided by them), for ``--repeats`` repetitions (best and median), so that the
-bound can be put beside a measured loop (``benchmarks/closed_loop.py``).  The sensor
+The LiDAR is timed on one thread: that is its work, and the loop's other core is running
+the network.  Each floor is printed as milliseconds per tick and as the real-time factor
+it bounds (50 ms divided by it), best and median of ``--repeats`` repetitions, to be put
+beside a measured loop (``benchmarks/closed_loop.py``, one after the other: this
+machine's speed varies by up to 2x within an hour).  The sensor
 rates, the LiDAR's ray count and cast length and the camera's size are the robot
 file's.  A measurement, not a test: it asserts nothing.
 """
@@ -66,8 +70,8 @@ def world_floor(repeats: int) -> dict[str, np.ndarray]:
         spec = cam.spec
         parts = {
             "physics step": per_call(c.stepSimulation, 2000, repeats),
-            "LiDAR rayTestBatch": per_call(lambda: c.rayTestBatch(starts, ends, numThreads=lidar.threads), 100,
-                                           repeats),
+            # one thread: the work of the scan (the loop's other core runs the network)
+            "LiDAR rayTestBatch": per_call(lambda: c.rayTestBatch(starts, ends, numThreads=1), 100, repeats),
             "camera getCameraImage": per_call(lambda: c.getCameraImage(
                 spec.width_px, spec.height_px, view, cam._proj, renderer=pb.ER_TINY_RENDERER,
                 flags=pb.ER_NO_SEGMENTATION_MASK, shadow=0), 100, repeats),
@@ -107,6 +111,10 @@ def main() -> None:
     print(f"\nnetwork alone at dt = {args.dt * 1e3:g} ms ({round(period / args.dt)} steps per tick): "
           f"{net.min() * 1e3:.2f} / {np.median(net) * 1e3:.2f} ms per tick"
           f"  -> at most {period / net.min():.1f}x / {period / np.median(net):.1f}x real time")
+    cores = os.cpu_count() or 1
+    both = (tick.min() + net.min()) / min(cores, 2), (np.median(tick) + np.median(net)) / min(cores, 2)
+    print(f"\nboth on {min(cores, 2)} cores, perfectly shared: {both[0] * 1e3:.2f} / {both[1] * 1e3:.2f} ms per tick"
+          f"  -> at most {period / both[0]:.1f}x / {period / both[1]:.1f}x real time")
 
 
 if __name__ == "__main__":

@@ -35,9 +35,11 @@ class Lidar:
         # diameter plus a margin); a hit farther than that cannot exist, so the ranges
         # are the same as with 8 m rays, at half the cost.
         self.cast_m = min(spec.range_max_m, cast_m) if cast_m else spec.range_max_m
-        # each ray is independent, so the result does not depend on the thread count; one
-        # thread by default, since the closed loop keeps the other core busy with neurons
-        self.threads = 1
+        # each ray is independent, so the result does not depend on the thread count; two
+        # threads, though the closed loop keeps the other core busy with neurons: the
+        # default experiment ran 4-6% faster with two than with one (three pairs of
+        # benchmarks/closed_loop.py runs on 2 cores)
+        self.threads = 2
         half = math.radians(spec.fov_deg) / 2
         if spec.fov_deg >= 360:
             self.angles = -math.pi + np.arange(spec.n_rays) * 2 * math.pi / spec.n_rays
