@@ -158,8 +158,23 @@ def test_an_avoidance_place_memory_starts_turns_back_by_place_turn_deg():
     other = [turn_deg(c, s) for s in range(20) for c in ("color", "other")]
     assert 175.0 <= min(place) and max(place) <= 180.0
     assert 120.0 <= min(other) and max(other) <= 130.0
-    # the same draws as before: a cause other than place is bit for bit the default's turn
+    # a cause other than place draws its turn exactly as with place_turn_deg unset
     default = bh.BehaviourSpec(turn_deg=(120.0, 130.0))
     st, *_ = bh.step(bh.BehaviourState(), 1, "color", math.nan, open_field, 0.05, default,
                      np.random.default_rng(3), CRUISE)
     assert math.degrees(st.turn_s * spec.turn_rate_rad_s) == turn_deg("color", 3)
+
+
+def test_place_turn_deg_follows_turn_deg_unless_set_and_bad_ranges_name_the_key():
+    from snn_rat.core.config import ConfigError, build
+
+    spec = build(bh.BehaviourSpec, {"turn_deg": [60.0, 90.0]}, "behaviour.toml")
+    angles = np.radians(np.arange(-135, 136))
+    open_field = wall_steer(angles, np.full(angles.shape, 2.0), 20.0)
+    for seed in range(10):
+        st, *_ = bh.step(bh.BehaviourState(), 1, "place", math.nan, open_field, 0.05, spec,
+                         np.random.default_rng(seed), CRUISE)
+        assert 60.0 <= math.degrees(st.turn_s * spec.turn_rate_rad_s) <= 90.0 + 1e-9
+    for bad in ([190.0, 180.0], [0.0, 10.0], [10.0]):
+        with pytest.raises(ConfigError, match="place_turn_deg"):
+            build(bh.BehaviourSpec, {"place_turn_deg": bad}, "behaviour.toml")

@@ -14,8 +14,9 @@ with ``b`` the wheel separation.
   (:func:`snn_rat.control.avoidance.attribute`).  After a bump the robot first backs off for
   ``backup_s``; then it turns on the spot, away from the colour's bearing if it sees the
   colour (else in a random direction), by an angle drawn from ``turn_deg``
-  (``place_turn_deg`` when place memory caused it, the same by default: a place neuron
-  says where, not which way, and ``[175, 180]`` turns the robot back the way it came);
+  (``place_turn_deg`` when place memory caused it, ``turn_deg`` when that is unset: a
+  place neuron says where, not which way, and ``[175, 180]`` turns the robot back the way
+  it came);
   then it drives
   straight for ``escape_s`` before exploring again.  Motion spikes during an avoidance do
   not start another one.
@@ -51,7 +52,7 @@ class BehaviourSpec:
     backup_speed_m_s: float = 0.15
     turn_rate_rad_s: float = 2.5
     turn_deg: tuple[float, float] = (120.0, 180.0)
-    place_turn_deg: tuple[float, float] = (120.0, 180.0)
+    place_turn_deg: tuple[float, float] | None = None  # None: turn_deg
     escape_s: float = 1.5
     orient_rate_rad_s: float = 1.2
 
@@ -61,8 +62,9 @@ class BehaviourSpec:
         check.non_negative(self, "turn_std_rad_s", "backup_s", "backup_speed_m_s", "escape_s", "wall_turn_rad_s")
         for key in ("turn_deg", "place_turn_deg"):
             lo_hi = getattr(self, key)
-            check.that(len(lo_hi) == 2 and 0 < lo_hi[0] <= lo_hi[1] <= 360, key,
-                       f"must be [min, max] with 0 < min <= max <= 360 (got {list(lo_hi)})")
+            if lo_hi is not None:
+                check.that(len(lo_hi) == 2 and 0 < lo_hi[0] <= lo_hi[1] <= 360, key,
+                           f"must be [min, max] with 0 < min <= max <= 360 (got {list(lo_hi)})")
 
 
 @dataclass(frozen=True)
@@ -97,7 +99,8 @@ def step(state: BehaviourState, motion_spikes: float, cause: str, color_bearing:
             sign = -1.0 if color_bearing > 0 else 1.0  # turn away from the cue
         else:
             sign = 1.0 if rng.random() < 0.5 else -1.0
-        angle = math.radians(rng.uniform(*(spec.place_turn_deg if cause == "place" else spec.turn_deg)))
+        turn = spec.place_turn_deg if cause == "place" and spec.place_turn_deg is not None else spec.turn_deg
+        angle = math.radians(rng.uniform(*turn))
         turn_s = angle / spec.turn_rate_rad_s
         if cause == "vibration" and spec.backup_s > 0:
             state = BehaviourState("backup", spec.backup_s, sign, 0.0, turn_s)

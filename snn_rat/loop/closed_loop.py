@@ -8,8 +8,9 @@ control period (``control_period_s``).  At tick ``k`` (time ``t_k``):
 2. read the spikes of ``[t_{k-1}, t_k)``, perceive ``obs_k`` (colours, the LiDAR wall
    reflex) and decode the spikes into the wheel command ``u_k``
    (:mod:`snn_rat.control.avoidance`);
-3. encode ``obs_k`` into the drives of ``[t_k, t_{k+1})`` (:mod:`snn_rat.interface.encoder`);
-4. record, and start stepping the world from ``t_k`` to ``t_{k+1}`` with ``u_k``.
+3. start stepping the world from ``t_k`` to ``t_{k+1}`` with ``u_k``;
+4. encode ``obs_k`` into the drives of ``[t_k, t_{k+1})`` (:mod:`snn_rat.interface.encoder`)
+   and record the tick, while a world in its own process steps.
 
 The backend then simulates ``[t_k, t_{k+1})`` while the world steps (in its own process
 by default).  Sensor-to-motor latency is exactly one tick: what the sensors read at
@@ -221,8 +222,8 @@ class ClosedLoop:
                                                          self.T, ps.rng, orient=not localised,
                                                          plastic_weights=plastic_w)
         ps.state = state
-        # the world steps under the new command while this process codes the drives of the
-        # coming neural steps and records the tick: only the command waits on the observation
+        # only the command waits on the observation: a world in its own process steps under
+        # it while this one codes the drives of the coming neural steps and records the tick
         c2 = clock()
         self.world.start_step(left, right)
         ps.pending = True

@@ -109,6 +109,7 @@ class World:
             off = float(off)
         spec, c = self.robot_spec, self.client
         self._pending = None
+        self._sent = None  # the wheel target last sent to the motors: none to a new robot
         c.resetSimulation()
         c.setPhysicsEngineParameter(fixedTimeStep=spec.physics.step_s,
                                     numSolverIterations=spec.physics.solver_iterations,
@@ -136,7 +137,6 @@ class World:
         self._wheels = (self.robot.joint(spec.left_wheel_joint), self.robot.joint(spec.right_wheel_joint))
         self._cmd = np.zeros(2)  # wheel surface speeds actually applied (after the ramp)
         self._target = np.zeros(2)
-        self._sent: tuple[float, float] | None = None  # the wheel target last sent to the motors
 
         reach = 2 * self.arena.radius_m + 2 * self.arena.wall_thickness_m + 0.5
         self.lidar = Lidar(spec.lidar, seeding.rng(seed, "lidar"), cast_m=reach)
@@ -219,7 +219,7 @@ class World:
             cr += min(dv, max(-dv, tr - cr))
             if (cl, cr) != sent:  # a motor keeps its target: send only a new one
                 set_motors(body, joints, mode, targetVelocities=[cl * inv_r, cr * inv_r], forces=forces)
-                sent = (cl, cr)
+                self._sent = sent = (cl, cr)
             step_sim()
             t_step = (self.tick * self.steps_per_tick + k + 1) * spec.physics.step_s
             imu_after(c, self.robot, t_step)
@@ -228,7 +228,6 @@ class World:
                 wall = wall or other in self._wall_ids
                 bumper = bumper or other in self._bumper_ids
         self._cmd = np.array([cl, cr])
-        self._sent = sent
         # encoders read at the control rate; heading from the gyro samples of this tick
         self.odometry.update(*self._wheel_angles(), gyro_dtheta=self.imu.pending_yaw_change())
         self.tick += 1
