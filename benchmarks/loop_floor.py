@@ -34,11 +34,9 @@ import platform
 import time
 
 import numpy as np
-import pybullet as pb
 
 from snn_rat.backends.brian2 import Brian2Backend
 from snn_rat.model.circuit import load_circuit
-from snn_rat.worlds.pybullet.bodies import link_pose
 from snn_rat.worlds.pybullet.world import World
 
 
@@ -53,28 +51,21 @@ def per_call(fn, n: int, repeats: int) -> np.ndarray:
     return out
 
 
-def world_floor(repeats: int) -> dict[str, np.ndarray]:
-    """Per-call cost of the world's C++ calls, the robot driven onto the arena first."""
+def world_floor(repeats: int) -> tuple[dict[str, np.ndarray], np.ndarray, tuple]:
+    """Per-call cost of the world's C++ calls (the robot driven onto the arena first),
+    their cost per tick, and the tick's make-up (steps, LiDAR and camera every n ticks, period)."""
     with World("open_field") as w:
         w.reset(0, {})
         for _ in range(20):
             w.step(0.2, 0.2)
         c, robot = w.client, w.robot
-        lidar, cam = w.lidar, w.camera
-        pos, rot = link_pose(c, robot.body, robot.link(lidar.spec.link))
-        dirs = lidar._local_dirs @ rot.T
-        starts = np.broadcast_to(pos, dirs.shape).tolist()
-        ends = (pos + dirs * lidar.cast_m).tolist()
-        cpos, crot = link_pose(c, robot.body, robot.link(cam.spec.link))
-        view = c.computeViewMatrix(cpos.tolist(), (cpos + crot[:, 0]).tolist(), crot[:, 2].tolist())
-        spec = cam.spec
+        starts, ends = w.lidar.rays(c, robot)
+        view = w.camera.view_matrix(c, robot)
         parts = {
             "physics step": per_call(c.stepSimulation, 2000, repeats),
             # one thread: the work of the scan (the loop's other core runs the network)
             "LiDAR rayTestBatch": per_call(lambda: c.rayTestBatch(starts, ends, numThreads=1), 100, repeats),
-            "camera getCameraImage": per_call(lambda: c.getCameraImage(
-                spec.width_px, spec.height_px, view, cam._proj, renderer=pb.ER_TINY_RENDERER,
-                flags=pb.ER_NO_SEGMENTATION_MASK, shadow=0), 100, repeats),
+            "camera getCameraImage": per_call(lambda: w.camera.raw_image(c, view), 100, repeats),
         }
         tick = parts["physics step"] * w.steps_per_tick + parts["LiDAR rayTestBatch"] / w.lidar_every \
             + parts["camera getCameraImage"] / w.camera_every

@@ -16,9 +16,7 @@ with ``b`` the wheel separation.
   colour (else in a random direction), by an angle drawn from ``turn_deg``
   (``place_turn_deg`` when place memory caused it, ``turn_deg`` when that is unset: a
   place neuron says where, not which way, and ``[175, 180]`` turns the robot back the way
-  it came);
-  then it drives
-  straight for ``escape_s`` before exploring again.  Motion spikes during an avoidance do
+  it came); then it drives straight for ``escape_s`` before exploring again.  Motion spikes during an avoidance do
   not start another one.
 - **orient**: while the robot does not know where it is (a random start, the pose
   estimate lost: :mod:`snn_rat.perception.localisation`) it turns on the spot at

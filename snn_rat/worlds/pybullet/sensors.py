@@ -48,12 +48,15 @@ class Lidar:
         self._local_dirs = np.stack([np.cos(self.angles), np.sin(self.angles),
                                      np.zeros_like(self.angles)], axis=1)
 
-    def scan(self, client, robot: RobotBody, t: float) -> LidarScan:
+    def rays(self, client, robot: RobotBody) -> tuple[list, list]:
+        """Start and end points (world frame, m) of every ray from the robot's pose now."""
         pos, rot = link_pose(client, robot.body, robot.link(self.spec.link))
         dirs = self._local_dirs @ rot.T
-        starts = np.broadcast_to(pos, dirs.shape)
-        ends = pos + dirs * self.cast_m
-        hits = client.rayTestBatch(starts.tolist(), ends.tolist(), numThreads=self.threads)
+        return np.broadcast_to(pos, dirs.shape).tolist(), (pos + dirs * self.cast_m).tolist()
+
+    def scan(self, client, robot: RobotBody, t: float) -> LidarScan:
+        starts, ends = self.rays(client, robot)
+        hits = client.rayTestBatch(starts, ends, numThreads=self.threads)
         frac = np.fromiter((h[2] if h[0] >= 0 else np.inf for h in hits), dtype=float,
                            count=len(hits))
         ranges = frac * self.cast_m
@@ -76,12 +79,19 @@ class Camera:
             fov=spec.vfov_deg, aspect=spec.width_px / spec.height_px,
             nearVal=spec.near_m, farVal=spec.far_m)
 
-    def render(self, client, robot: RobotBody) -> np.ndarray:
+    def view_matrix(self, client, robot: RobotBody):
+        """pybullet's view matrix of the camera at the robot's pose now."""
         pos, rot = link_pose(client, robot.body, robot.link(self.spec.link))
-        view = client.computeViewMatrix(pos.tolist(), (pos + rot[:, 0]).tolist(), rot[:, 2].tolist())
-        _, _, rgba, _, _ = client.getCameraImage(
-            self.spec.width_px, self.spec.height_px, view, self._proj,
-            renderer=pb.ER_TINY_RENDERER, flags=pb.ER_NO_SEGMENTATION_MASK, shadow=0)
+        return client.computeViewMatrix(pos.tolist(), (pos + rot[:, 0]).tolist(), rot[:, 2].tolist())
+
+    def raw_image(self, client, view):
+        """The renderer's RGBA pixels from ``view`` (pybullet's ``getCameraImage``, CPU renderer)."""
+        return client.getCameraImage(self.spec.width_px, self.spec.height_px, view, self._proj,
+                                     renderer=pb.ER_TINY_RENDERER, flags=pb.ER_NO_SEGMENTATION_MASK,
+                                     shadow=0)[2]
+
+    def render(self, client, robot: RobotBody) -> np.ndarray:
+        rgba = self.raw_image(client, self.view_matrix(client, robot))
         rgb = np.asarray(rgba, dtype=np.uint8).reshape(self.spec.height_px, self.spec.width_px, 4)[..., :3]
         if self.spec.noise_std > 0:
             noisy = rgb + self.rng.normal(0.0, self.spec.noise_std, rgb.shape)
