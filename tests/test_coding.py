@@ -178,3 +178,29 @@ def test_place_turn_deg_follows_turn_deg_unless_set_and_bad_ranges_name_the_key(
     for bad in ([190.0, 180.0], [0.0, 10.0], [10.0]):
         with pytest.raises(ConfigError, match="place_turn_deg"):
             build(bh.BehaviourSpec, {"place_turn_deg": bad}, "behaviour.toml")
+
+
+def test_an_escape_at_a_wall_ends_or_runs_on_steered_off_it_as_escape_at_wall_says():
+    from snn_rat.core.config import ConfigError, build
+
+    angles = np.radians(np.arange(-135, 136))
+    ranges = np.full(angles.shape, 2.0)
+    ranges[np.abs(angles) < math.radians(20)] = 0.25          # a wall 0.25 m ahead, open to the left
+    ranges[angles > math.radians(20)] = 3.0
+    wall = wall_steer(angles, ranges, 50.0)
+    escaping = bh.BehaviourState("escape", 1.0, 1.0, 0.0)
+    rng = np.random.default_rng(0)
+    st, v, w, ev = bh.step(escaping, 0, "other", math.nan, wall, 0.05, bh.BehaviourSpec(), rng, CRUISE)
+    assert st.mode == "explore" and ev is None
+    follow = bh.BehaviourSpec(escape_at_wall="follow")
+    st2, v2, w2, _ = bh.step(escaping, 0, "other", math.nan, wall, 0.05, follow, rng, CRUISE)
+    assert st2.mode == "escape" and st2.time_left_s == pytest.approx(0.95)
+    assert (v2, w2) == (v, w) and w2 > 0 and v2 < CRUISE    # steered off the wall, as exploring does
+    # motion spikes during the followed escape start nothing; once it is over they do
+    st3, *_, ev3 = bh.step(st2, 5, "place", math.nan, wall, 0.05, follow, rng, CRUISE)
+    assert st3.mode == "escape" and ev3 is None
+    st4, *_ = bh.step(bh.BehaviourState("escape", 0.05, 1.0, 0.0), 0, "other", math.nan, wall, 0.05, follow,
+                      rng, CRUISE)
+    assert st4.mode == "explore"
+    with pytest.raises(ConfigError, match="escape_at_wall"):
+        build(bh.BehaviourSpec, {"escape_at_wall": "stop"}, "behaviour.toml")

@@ -17,7 +17,11 @@ with ``b`` the wheel separation.
   (``place_turn_deg`` when place memory caused it, ``turn_deg`` when that is unset: a
   place neuron says where, not which way, and ``[175, 180]`` turns the robot back the way
   it came); then it drives straight for ``escape_s`` before exploring again.  Motion spikes during an avoidance do
-  not start another one.
+  not start another one.  A wall closer than ``wall_distance_m`` ahead during the escape
+  ends it (``escape_at_wall = "explore"``), or steers it off the wall as exploring does
+  while it runs its full ``escape_s`` (``"follow"``: near a wall a robot whose escape was
+  cut short is still where the motion neuron fires, and a place memory that turns it
+  back at every new onset would turn it to and fro on the spot).
 - **orient**: while the robot does not know where it is (a random start, the pose
   estimate lost: :mod:`snn_rat.perception.localisation`) it turns on the spot at
   ``orient_rate_rad_s``, as a rat placed in an arena looks around, until the landmarks
@@ -32,6 +36,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 MODES = ("explore", "backup", "turn", "escape", "orient")
+ESCAPE_AT_WALL = ("explore", "follow")
 
 
 @dataclass(frozen=True)
@@ -52,12 +57,15 @@ class BehaviourSpec:
     turn_deg: tuple[float, float] = (120.0, 180.0)
     place_turn_deg: tuple[float, float] | None = None  # None: turn_deg
     escape_s: float = 1.5
+    escape_at_wall: str = "explore"  # or "follow"
     orient_rate_rad_s: float = 1.2
 
     def validate(self, check) -> None:
         check.positive(self, "tau_turn_s", "wall_distance_m", "wall_sector_deg",
                        "turn_rate_rad_s", "trigger_spikes", "orient_rate_rad_s")
         check.non_negative(self, "turn_std_rad_s", "backup_s", "backup_speed_m_s", "escape_s", "wall_turn_rad_s")
+        check.that(self.escape_at_wall in ESCAPE_AT_WALL, "escape_at_wall",
+                   f"must be one of {list(ESCAPE_AT_WALL)} (got {self.escape_at_wall!r})")
         for key in ("turn_deg", "place_turn_deg"):
             lo_hi = getattr(self, key)
             if lo_hi is not None:
@@ -121,7 +129,9 @@ def step(state: BehaviourState, motion_spikes: float, cause: str, color_bearing:
     if mode == "escape":
         v, w = cruise_m_s, 0.0
         if nearest < spec.wall_distance_m:
-            return BehaviourState("explore"), *_explore(0.0, nearest, side, spec, cruise_m_s), event
+            if spec.escape_at_wall == "explore":
+                return BehaviourState("explore"), *_explore(0.0, nearest, side, spec, cruise_m_s), event
+            v, w = _explore(0.0, nearest, side, spec, cruise_m_s)
         left = state.time_left_s - dt_s
         state = replace(state, time_left_s=left) if left > 1e-9 else BehaviourState("explore")
         return state, v, w, event
