@@ -204,3 +204,25 @@ def test_an_escape_at_a_wall_ends_or_runs_on_steered_off_it_as_escape_at_wall_sa
     assert st4.mode == "explore"
     with pytest.raises(ConfigError, match="escape_at_wall"):
         build(bh.BehaviourSpec, {"escape_at_wall": "stop"}, "behaviour.toml")
+
+
+
+def test_backup_causes_name_which_avoidances_back_the_robot_off_first():
+    from snn_rat.core.config import ConfigError, build
+
+    angles = np.radians(np.arange(-135, 136))
+    open_field = wall_steer(angles, np.full(angles.shape, 3.0), 50.0)
+
+    def first_mode(spec, cause):
+        st, v, w, ev = bh.step(bh.BehaviourState(), 1, cause, math.nan, open_field, 0.05, spec,
+                               np.random.default_rng(0), CRUISE)
+        return st.mode, v
+
+    default = bh.BehaviourSpec()
+    assert first_mode(default, "vibration") == ("backup", -default.backup_speed_m_s)
+    assert first_mode(default, "place")[0] == "turn"
+    both = bh.BehaviourSpec(backup_causes=("vibration", "place"))
+    assert first_mode(both, "place") == ("backup", -both.backup_speed_m_s)
+    assert first_mode(both, "color")[0] == "turn"
+    with pytest.raises(ConfigError, match="backup_causes"):
+        build(bh.BehaviourSpec, {"backup_causes": ["vibration", "smell"]}, "behaviour.toml")

@@ -97,19 +97,16 @@ class AvoidanceController:
         return bearing
 
     def step(self, state: bh.BehaviourState, counts: np.ndarray, colors: dict, wall: tuple[float, float],
-             dt_s: float, rng: np.random.Generator, orient: bool = False, plastic_weights=(), pose=None):
+             dt_s: float, rng: np.random.Generator, orient: bool = False, plastic_weights=()):
         """Returns ``(state, left, right, event)``: wheel surface speeds (m/s) and the
         avoidance started this tick, if any; ``orient``: the pose is not known (turn on
-        the spot to find the landmarks); ``plastic_weights``: the backend's, now;
-        ``pose``: the pose estimate ``(x, y, yaw)`` (the safe point of
-        :func:`snn_rat.control.behaviour.step`)."""
+        the spot to find the landmarks); ``plastic_weights``: the backend's, now."""
         if len(counts) != len(self.w_static):
             raise ValueError(f"{len(counts)} spike counts for a controller of {len(self.w_static)} neurons")
         w_in = self.weights_in(np.asarray(plastic_weights, dtype=float))
         cause = attribute(counts, w_in, self.cause_idx)
-        place_q = float(sum(counts[i] * w_in[i] for i in self.cause_idx.get("place", ())))
         state, v, w, event = bh.step(state, counts[self.motion_idx], cause,
                                      self.cue_bearing(colors), wall, dt_s, self.spec, rng, self.cruise_m_s,
-                                     orient, pose=pose, place_charge=place_q)
+                                     orient)
         left, right = bh.wheels(v, w, self.wheel_separation_m)
         return state, left, right, event

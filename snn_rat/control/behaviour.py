@@ -11,8 +11,9 @@ with ``b`` the wheel separation.
   ``wall_distance_m``) it slows and steers towards the more open side.
 - **avoid**: ``trigger_spikes`` motion spikes in one tick start an avoidance, whose cause
   (``vibration``, ``color``, ``place`` or ``other``) the caller names from the tick's input
-  (:func:`snn_rat.control.avoidance.attribute`).  After a bump the robot first backs off for
-  ``backup_s``; then it turns on the spot, away from the colour's bearing if it sees the
+  (:func:`snn_rat.control.avoidance.attribute`).  After a bump (and an avoidance of any
+  cause listed in ``backup_causes``, ``["vibration"]`` by default) the robot first backs
+  off for ``backup_s``; then it turns on the spot, away from the colour's bearing if it sees the
   colour (else in a random direction), by an angle drawn from ``turn_deg``
   (``place_turn_deg`` when place memory caused it, ``turn_deg`` when that is unset: a
   place neuron says where, not which way, and ``[175, 180]`` turns the robot back the way
@@ -37,8 +38,7 @@ import numpy as np
 
 MODES = ("explore", "backup", "turn", "escape", "orient")
 ESCAPE_AT_WALL = ("explore", "follow")
-PLACE_TURN = ("angle", "to_safe_point")
-SAFE_CHARGE = 0.5  # place charge in a tick (threshold units) that counts as the place memory active
+AVOIDANCE_CAUSES = ("vibration", "color", "place", "other")
 
 
 @dataclass(frozen=True)
@@ -54,23 +54,21 @@ class BehaviourSpec:
     wall_turn_rad_s: float = 2.5
     trigger_spikes: int = 1
     backup_s: float = 0.4
+    backup_causes: tuple[str, ...] = ("vibration",)
     backup_speed_m_s: float = 0.15
     turn_rate_rad_s: float = 2.5
     turn_deg: tuple[float, float] = (120.0, 180.0)
     place_turn_deg: tuple[float, float] | None = None  # None: turn_deg
     escape_s: float = 1.5
     escape_at_wall: str = "explore"  # or "follow"
-    place_turn: str = "angle"  # or "to_safe_point"
-    safe_quiet_s: float = 0.5
     orient_rate_rad_s: float = 1.2
 
     def validate(self, check) -> None:
         check.positive(self, "tau_turn_s", "wall_distance_m", "wall_sector_deg",
                        "turn_rate_rad_s", "trigger_spikes", "orient_rate_rad_s")
         check.non_negative(self, "turn_std_rad_s", "backup_s", "backup_speed_m_s", "escape_s", "wall_turn_rad_s")
-        check.positive(self, "safe_quiet_s")
-        check.that(self.place_turn in PLACE_TURN, "place_turn",
-                   f"must be one of {list(PLACE_TURN)} (got {self.place_turn!r})")
+        check.that(all(c in AVOIDANCE_CAUSES for c in self.backup_causes), "backup_causes",
+                   f"must name causes among {list(AVOIDANCE_CAUSES)} (got {list(self.backup_causes)})")
         check.that(self.escape_at_wall in ESCAPE_AT_WALL, "escape_at_wall",
                    f"must be one of {list(ESCAPE_AT_WALL)} (got {self.escape_at_wall!r})")
         for key in ("turn_deg", "place_turn_deg"):
@@ -87,8 +85,6 @@ class BehaviourState:
     turn_sign: float = 1.0
     omega: float = 0.0  # the exploration's OU turn rate (rad/s)
     turn_s: float = 0.0  # how long the coming turn lasts (s)
-    quiet_s: float = 0.0  # how long the place memory has been silent (s; place_turn = "to_safe_point")
-    safe: tuple[float, float] | None = None  # the last pose estimate where it was silent that long (m)
 
 
 @dataclass(frozen=True)
@@ -99,42 +95,13 @@ class Avoidance:
     motion_spikes: int
 
 
-def step(state: BehaviourState, motion_spikes: float, cause: str, color_bearing: float, wall: tuple[float, float],
-         dt_s: float, spec: BehaviourSpec, rng: np.random.Generator, cruise_m_s: float, orient: bool = False,
-         pose: tuple[float, float, float] | None = None,
-         place_charge: float = 0.0) -> tuple[BehaviourState, float, float, Avoidance | None]:
+def step(state: BehaviourState, motion_spikes: float, cause: str, color_bearing: float, wall: tuple[float, float], dt_s: float,
+         spec: BehaviourSpec, rng: np.random.Generator,
+         cruise_m_s: float, orient: bool = False) -> tuple[BehaviourState, float, float, Avoidance | None]:
     """One control tick: returns the new state, forward speed (m/s), turn rate (rad/s) and
     the avoidance that started this tick, if any (``cause`` names it).  ``wall`` is
     :func:`snn_rat.perception.lidar.wall_steer` of the tick's LiDAR scan; ``cruise_m_s``
-    the robot's cruise speed; ``orient``: the robot does not know where it is.
-
-    With ``place_turn = "to_safe_point"`` the robot also keeps its **safe point**: the pose
-    estimate ``pose = (x, y, yaw)`` (m, rad) of the last tick at which the place memory
-    had been silent for ``safe_quiet_s`` (silent: the place neurons delivered less than
-    ``SAFE_CHARGE`` = 0.5 of the motion neuron's threshold in a tick, ``place_charge``).
-    A place-caused avoidance then turns the robot, the shorter way, to face its safe
-    point (the way it came in, also when a later onset finds it still inside the learned
-    fields), where ``place_turn_deg`` would turn it by a fixed angle; with no safe point
-    yet, or one closer than 5 cm, it turns by ``place_turn_deg``.
-    """
-    if spec.place_turn != "to_safe_point" or pose is None:
-        return _step(state, motion_spikes, cause, color_bearing, wall, dt_s, spec, rng, cruise_m_s, orient)
-    quiet = 0.0 if place_charge >= SAFE_CHARGE else state.quiet_s + dt_s
-    safe = (float(pose[0]), float(pose[1])) if quiet >= spec.safe_quiet_s else state.safe
-    face = None
-    if cause == "place" and safe is not None and math.hypot(safe[0] - pose[0], safe[1] - pose[1]) > 0.05:
-        a = math.atan2(safe[1] - pose[1], safe[0] - pose[0]) - pose[2]
-        face = math.atan2(math.sin(a), math.cos(a))
-    new, v, w, event = _step(state, motion_spikes, cause, color_bearing, wall, dt_s, spec, rng, cruise_m_s,
-                             orient, face)
-    return replace(new, quiet_s=quiet, safe=safe), v, w, event
-
-
-def _step(state: BehaviourState, motion_spikes: float, cause: str, color_bearing: float, wall: tuple[float, float],
-          dt_s: float, spec: BehaviourSpec, rng: np.random.Generator, cruise_m_s: float, orient: bool = False,
-          face: float | None = None) -> tuple[BehaviourState, float, float, Avoidance | None]:
-    """:func:`step` without the safe point; ``face``: the turn (rad, counter-clockwise) a
-    place-caused avoidance makes instead of one drawn from ``place_turn_deg``."""
+    the robot's cruise speed; ``orient``: the robot does not know where it is."""
     nearest, side = wall
     event = None
     if state.mode in ("explore", "orient") and motion_spikes >= spec.trigger_spikes:
@@ -145,10 +112,8 @@ def _step(state: BehaviourState, motion_spikes: float, cause: str, color_bearing
             sign = 1.0 if rng.random() < 0.5 else -1.0
         turn = spec.place_turn_deg if cause == "place" and spec.place_turn_deg is not None else spec.turn_deg
         angle = math.radians(rng.uniform(*turn))
-        if face is not None:
-            sign, angle = (1.0 if face > 0 else -1.0), abs(face)
         turn_s = angle / spec.turn_rate_rad_s
-        if cause == "vibration" and spec.backup_s > 0:
+        if cause in spec.backup_causes and spec.backup_s > 0:
             state = BehaviourState("backup", spec.backup_s, sign, 0.0, turn_s)
         else:
             state = BehaviourState("turn", turn_s, sign, 0.0, turn_s)
