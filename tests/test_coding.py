@@ -226,36 +226,3 @@ def test_backup_causes_name_which_avoidances_back_the_robot_off_first():
     assert first_mode(both, "color")[0] == "turn"
     with pytest.raises(ConfigError, match="backup_causes"):
         build(bh.BehaviourSpec, {"backup_causes": ["vibration", "smell"]}, "behaviour.toml")
-
-
-def test_a_place_onset_soon_after_the_last_place_avoidance_drives_straight_on():
-    from snn_rat.core.config import ConfigError, build
-
-    angles = np.radians(np.arange(-135, 136))
-    open_field = wall_steer(angles, np.full(angles.shape, 3.0), 50.0)
-    spec = bh.BehaviourSpec(backup_causes=("vibration", "place"), place_turn_deg=(175.0, 180.0),
-                            place_keep_going_s=2.0)
-    rng = np.random.default_rng(0)
-
-    def run(st, spikes, cause, ticks=1):
-        modes = []
-        for _ in range(ticks):
-            st, v, w, ev = bh.step(st, spikes, cause, math.nan, open_field, 0.05, spec, rng, CRUISE)
-            modes.append(st.mode)
-            spikes = 0
-        return st, modes
-
-    st, modes = run(bh.BehaviourState(), 1, "place", ticks=80)        # back off, turn back, escape
-    assert modes[0] == "backup" and "turn" in modes and modes[-1] == "explore" and st.since_place_s < 1.0
-    soon, modes = run(st, 1, "place")                                  # still in the memory: drive on
-    assert modes == ["escape"] and soon.cause == "place" and soon.time_left_s == pytest.approx(1.45)
-    late, _ = run(st, 0, "other", ticks=40)                           # 2 s later an onset turns again
-    again, modes = run(late, 1, "place")
-    assert modes == ["backup"]
-    col, modes = run(st, 1, "color")                                   # the rule is the place memory's
-    assert modes == ["turn"] and col.cause == "color"
-    plain = bh.BehaviourSpec(backup_causes=("vibration", "place"))
-    a = bh.step(st, 1, "place", math.nan, open_field, 0.05, plain, np.random.default_rng(1), CRUISE)
-    assert a[0].mode == "backup"
-    with pytest.raises(ConfigError, match="place_keep_going_s"):
-        build(bh.BehaviourSpec, {"place_keep_going_s": -1.0}, "behaviour.toml")

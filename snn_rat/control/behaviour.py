@@ -22,9 +22,7 @@ with ``b`` the wheel separation.
   ends it (``escape_at_wall = "explore"``), or steers it off the wall as exploring does
   while it runs its full ``escape_s`` (``"follow"``: near a wall a robot whose escape was
   cut short is still where the motion neuron fires, and a place memory that turns it
-  back at every new onset would turn it to and fro on the spot).  With
-  ``place_keep_going_s`` a place-caused onset that soon after the last place-caused
-  avoidance ended drives straight on instead (:func:`step`).
+  back at every new onset would turn it to and fro on the spot).
 - **orient**: while the robot does not know where it is (a random start, the pose
   estimate lost: :mod:`snn_rat.perception.localisation`) it turns on the spot at
   ``orient_rate_rad_s``, as a rat placed in an arena looks around, until the landmarks
@@ -63,14 +61,12 @@ class BehaviourSpec:
     place_turn_deg: tuple[float, float] | None = None  # None: turn_deg
     escape_s: float = 1.5
     escape_at_wall: str = "explore"  # or "follow"
-    place_keep_going_s: float = 0.0  # 0: off
     orient_rate_rad_s: float = 1.2
 
     def validate(self, check) -> None:
         check.positive(self, "tau_turn_s", "wall_distance_m", "wall_sector_deg",
                        "turn_rate_rad_s", "trigger_spikes", "orient_rate_rad_s")
-        check.non_negative(self, "turn_std_rad_s", "backup_s", "backup_speed_m_s", "escape_s", "wall_turn_rad_s",
-                           "place_keep_going_s")
+        check.non_negative(self, "turn_std_rad_s", "backup_s", "backup_speed_m_s", "escape_s", "wall_turn_rad_s")
         check.that(all(c in AVOIDANCE_CAUSES for c in self.backup_causes), "backup_causes",
                    f"must name causes among {list(AVOIDANCE_CAUSES)} (got {list(self.backup_causes)})")
         check.that(self.escape_at_wall in ESCAPE_AT_WALL, "escape_at_wall",
@@ -89,8 +85,6 @@ class BehaviourState:
     turn_sign: float = 1.0
     omega: float = 0.0  # the exploration's OU turn rate (rad/s)
     turn_s: float = 0.0  # how long the coming turn lasts (s)
-    cause: str = ""  # of the avoidance under way (kept with place_keep_going_s > 0)
-    since_place_s: float = math.inf  # since the last place-caused avoidance ended (s)
 
 
 @dataclass(frozen=True)
@@ -101,37 +95,13 @@ class Avoidance:
     motion_spikes: int
 
 
-def step(state: BehaviourState, motion_spikes: float, cause: str, color_bearing: float, wall: tuple[float, float],
-         dt_s: float, spec: BehaviourSpec, rng: np.random.Generator,
+def step(state: BehaviourState, motion_spikes: float, cause: str, color_bearing: float, wall: tuple[float, float], dt_s: float,
+         spec: BehaviourSpec, rng: np.random.Generator,
          cruise_m_s: float, orient: bool = False) -> tuple[BehaviourState, float, float, Avoidance | None]:
     """One control tick: returns the new state, forward speed (m/s), turn rate (rad/s) and
     the avoidance that started this tick, if any (``cause`` names it).  ``wall`` is
     :func:`snn_rat.perception.lidar.wall_steer` of the tick's LiDAR scan; ``cruise_m_s``
-    the robot's cruise speed; ``orient``: the robot does not know where it is.
-
-    With ``place_keep_going_s > 0`` the state also keeps the cause of the avoidance under
-    way and how long ago the last place-caused one ended: a place-caused onset sooner than
-    ``place_keep_going_s`` after it does not back off or turn, it drives straight on for
-    ``escape_s`` (the memory still fires just after the robot fled, so the way it turned
-    was not the way out: a robot that has got inside the learned fields crosses them
-    instead of being turned back into them at every onset)."""
-    if spec.place_keep_going_s <= 0:
-        return _step(state, motion_spikes, cause, color_bearing, wall, dt_s, spec, rng, cruise_m_s, orient)
-    keep = cause == "place" and state.since_place_s + dt_s < spec.place_keep_going_s
-    new, v, w, event = _step(state, motion_spikes, cause, color_bearing, wall, dt_s, spec, rng, cruise_m_s,
-                             orient, keep)
-    avoiding = ("backup", "turn", "escape")
-    now = event.cause if event is not None else (state.cause if new.mode in avoiding else "")
-    ended = state.mode in avoiding and new.mode not in avoiding and state.cause == "place"
-    since = 0.0 if ended else state.since_place_s + dt_s
-    return replace(new, cause=now, since_place_s=since), v, w, event
-
-
-def _step(state: BehaviourState, motion_spikes: float, cause: str, color_bearing: float, wall: tuple[float, float],
-          dt_s: float, spec: BehaviourSpec, rng: np.random.Generator, cruise_m_s: float, orient: bool = False,
-          keep_going: bool = False) -> tuple[BehaviourState, float, float, Avoidance | None]:
-    """:func:`step` without the bookkeeping of ``place_keep_going_s``; ``keep_going``: an
-    onset this tick drives straight on."""
+    the robot's cruise speed; ``orient``: the robot does not know where it is."""
     nearest, side = wall
     event = None
     if state.mode in ("explore", "orient") and motion_spikes >= spec.trigger_spikes:
@@ -143,9 +113,7 @@ def _step(state: BehaviourState, motion_spikes: float, cause: str, color_bearing
         turn = spec.place_turn_deg if cause == "place" and spec.place_turn_deg is not None else spec.turn_deg
         angle = math.radians(rng.uniform(*turn))
         turn_s = angle / spec.turn_rate_rad_s
-        if keep_going:
-            state = BehaviourState("escape", spec.escape_s, sign, 0.0)
-        elif cause in spec.backup_causes and spec.backup_s > 0:
+        if cause in spec.backup_causes and spec.backup_s > 0:
             state = BehaviourState("backup", spec.backup_s, sign, 0.0, turn_s)
         else:
             state = BehaviourState("turn", turn_s, sign, 0.0, turn_s)
