@@ -206,7 +206,6 @@ def test_an_escape_at_a_wall_ends_or_runs_on_steered_off_it_as_escape_at_wall_sa
         build(bh.BehaviourSpec, {"escape_at_wall": "stop"}, "behaviour.toml")
 
 
-
 def test_backup_causes_name_which_avoidances_back_the_robot_off_first():
     from snn_rat.core.config import ConfigError, build
 

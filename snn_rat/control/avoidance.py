@@ -26,7 +26,7 @@ import numpy as np
 
 from . import behaviour as bh
 
-CAUSES = ("vibration", "color", "place")  # and "other": no input of these spiked
+CAUSES = tuple(c for c in bh.AVOIDANCE_CAUSES if c != "other")  # "other": no input of these spiked
 MODE_CODE = {m: i for i, m in enumerate(bh.MODES)}
 
 

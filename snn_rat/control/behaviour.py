@@ -13,16 +13,17 @@ with ``b`` the wheel separation.
   (``vibration``, ``color``, ``place`` or ``other``) the caller names from the tick's input
   (:func:`snn_rat.control.avoidance.attribute`).  After a bump (and an avoidance of any
   cause listed in ``backup_causes``, ``["vibration"]`` by default) the robot first backs
-  off for ``backup_s``; then it turns on the spot, away from the colour's bearing if it sees the
-  colour (else in a random direction), by an angle drawn from ``turn_deg``
+  off for ``backup_s``; then it turns on the spot, away from the colour's bearing if it
+  sees the colour (else in a random direction), by an angle drawn from ``turn_deg``
   (``place_turn_deg`` when place memory caused it, ``turn_deg`` when that is unset: a
   place neuron says where, not which way, and ``[175, 180]`` turns the robot back the way
-  it came); then it drives straight for ``escape_s`` before exploring again.  Motion spikes during an avoidance do
-  not start another one.  A wall closer than ``wall_distance_m`` ahead during the escape
-  ends it (``escape_at_wall = "explore"``), or steers it off the wall as exploring does
-  while it runs its full ``escape_s`` (``"follow"``: near a wall a robot whose escape was
-  cut short is still where the motion neuron fires, and a place memory that turns it
-  back at every new onset would turn it to and fro on the spot).
+  it came); then it drives straight for ``escape_s`` before exploring again.  Motion
+  spikes during an avoidance do not start another one.  A wall closer than
+  ``wall_distance_m`` ahead during the escape ends it (``escape_at_wall = "explore"``),
+  or steers it off the wall as exploring does while it runs its full ``escape_s``
+  (``"follow"``: near a wall a robot whose escape was cut short is still where the motion
+  neuron fires, and a place memory that turns it back at every new onset would turn it
+  to and fro on the spot).
 - **orient**: while the robot does not know where it is (a random start, the pose
   estimate lost: :mod:`snn_rat.perception.localisation`) it turns on the spot at
   ``orient_rate_rad_s``, as a rat placed in an arena looks around, until the landmarks
@@ -38,7 +39,7 @@ import numpy as np
 
 MODES = ("explore", "backup", "turn", "escape", "orient")
 ESCAPE_AT_WALL = ("explore", "follow")
-AVOIDANCE_CAUSES = ("vibration", "color", "place", "other")
+AVOIDANCE_CAUSES = ("vibration", "color", "place", "other")  # the causes attribute() names
 
 
 @dataclass(frozen=True)
