@@ -143,9 +143,14 @@ def test_the_encoder_computes_every_neuron_at_once_bit_for_bit_as_one_by_one():
         assert np.array_equal(enc.drives(r), want)
 
 
-def test_an_avoidance_place_memory_starts_turns_back_by_place_turn_deg():
+def _open_floor(range_m: float, sector_deg: float):
+    """``wall_steer`` of a 271-ray scan (-135..135 deg) that meets nothing nearer than ``range_m``."""
     angles = np.radians(np.arange(-135, 136))
-    open_field = wall_steer(angles, np.full(angles.shape, 2.0), 20.0)
+    return wall_steer(angles, np.full(angles.shape, range_m), sector_deg)
+
+
+def test_an_avoidance_place_memory_starts_turns_back_by_place_turn_deg():
+    open_field = _open_floor(2.0, 20.0)
     spec = bh.BehaviourSpec(turn_deg=(120.0, 130.0), place_turn_deg=(175.0, 180.0))
 
     def turn_deg(cause, seed):
@@ -169,8 +174,7 @@ def test_place_turn_deg_follows_turn_deg_unless_set_and_bad_ranges_name_the_key(
     from snn_rat.core.config import ConfigError, build
 
     spec = build(bh.BehaviourSpec, {"turn_deg": [60.0, 90.0]}, "behaviour.toml")
-    angles = np.radians(np.arange(-135, 136))
-    open_field = wall_steer(angles, np.full(angles.shape, 2.0), 20.0)
+    open_field = _open_floor(2.0, 20.0)
     for seed in range(10):
         st, *_ = bh.step(bh.BehaviourState(), 1, "place", math.nan, open_field, 0.05, spec,
                          np.random.default_rng(seed), CRUISE)
@@ -209,8 +213,7 @@ def test_an_escape_at_a_wall_ends_or_runs_on_steered_off_it_as_escape_at_wall_sa
 def test_backup_causes_name_which_avoidances_back_the_robot_off_first():
     from snn_rat.core.config import ConfigError, build
 
-    angles = np.radians(np.arange(-135, 136))
-    open_field = wall_steer(angles, np.full(angles.shape, 3.0), 50.0)
+    open_field = _open_floor(3.0, 50.0)
 
     def first_mode(spec, cause):
         st, v, w, ev = bh.step(bh.BehaviourState(), 1, cause, math.nan, open_field, 0.05, spec,
@@ -225,3 +228,28 @@ def test_backup_causes_name_which_avoidances_back_the_robot_off_first():
     assert first_mode(both, "color")[0] == "turn"
     with pytest.raises(ConfigError, match="backup_causes"):
         build(bh.BehaviourSpec, {"backup_causes": ["vibration", "smell"]}, "behaviour.toml")
+
+
+def test_respond_to_ignores_the_motion_spikes_of_the_causes_it_does_not_name():
+    open_field = _open_floor(3.0, 50.0)
+    spec = bh.BehaviourSpec()
+
+    def onset(cause, respond_to):
+        rng = np.random.default_rng(0)
+        st, v, w, ev = bh.step(bh.BehaviourState(), 4, cause, math.nan, open_field, 0.05, spec, rng, CRUISE,
+                               respond_to=respond_to)
+        return st.mode, ev, (v, w), rng.random()
+
+    for cause in bh.AVOIDANCE_CAUSES:
+        mode, ev, *_ = onset(cause, None)
+        assert ev is not None and ev.cause == cause and mode in ("backup", "turn")
+    bumps_only = ("vibration",)
+    mode, ev, *_ = onset("vibration", bumps_only)
+    assert ev.cause == "vibration" and mode == "backup"
+    for cause in ("color", "place", "other"):
+        mode, ev, vw, next_draw = onset(cause, bumps_only)
+        # ignored: the tick is the one with no motion spike, the random draws included
+        rng = np.random.default_rng(0)
+        st0, v0, w0, ev0 = bh.step(bh.BehaviourState(), 0, cause, math.nan, open_field, 0.05, spec, rng, CRUISE)
+        assert ev is None and mode == st0.mode == "explore"
+        assert vw == (v0, w0) and next_draw == rng.random()

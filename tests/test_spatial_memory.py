@@ -2,6 +2,7 @@
 the cues going off mid-phase, lesions, and their bad inputs."""
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -106,6 +107,7 @@ def test_lesion_puts_the_named_plastic_synapses_back_at_their_initial_weights():
     ("phases.cue_hidden.cue_off_after_s=500", "cue_off_after_s"),
     ("phases.cue_hidden.cue_off_after_s=-1", "cue_off_after_s"),
     ("phases.cue_hidden.cue_off_after_s=20.05", "phases.cue_hidden.cue_off_after_s"),
+    ("phases.training.respond_to=['vibration', 'smell']", "phases.training.respond_to"),
 ])
 def test_bad_spatial_memory_phase_keys_name_the_file_and_key(override, key):
     with pytest.raises(ConfigError) as e:
@@ -177,3 +179,46 @@ def test_spatial_memory_run_scores_from_cue_off_lesions_and_draws_its_memory(tmp
     assert len(ax.collections) > 8 and "Spatial memory after training" in ax.get_title()
     fig = plot_test_phases(run)
     assert [a.get_title().split(" (")[0] for a in fig.axes] == ["cue_hidden", "place_lesion", "intact", "control"]
+
+
+def test_a_phase_that_responds_to_bumps_only_ignores_what_red_fires(tmp_path):
+    """Real Brian2 and pybullet: with ``red -> motion`` strong from the start, the robot
+    that drives towards red turns away from it, unless the phase responds to bumps only;
+    then red still fires the motion neuron (and Oja's rule still learns from it), but no
+    colour avoidance starts and the robot drives on into the bump area."""
+    import tomllib
+
+    import snn_rat
+
+    circuit = tomllib.loads((Path(__file__).parents[1] / "circuits" / "spatial_memory.toml").read_text())
+    k = next(i for i, syn in enumerate(circuit["synapses"]) if (syn["pre"], syn["post"]) == ("color_red", "motion"))
+    exp = tmp_path / "respond.toml"
+    phase = ('duration_s = 12.0\nbumpers = false\nvibration = false\nplasticity = true\nweight = "initial"\n'
+             'streams = "same"\n')
+    exp.write_text('kind = "closed_loop"\nname = "respond"\narena = "two_cues"\ncircuit = "spatial_memory"\n'
+                   'bindings = "spatial_memory"\nparallel = false\nrecord_sensors = false\n'
+                   f'[phases.every_cause]\n{phase}[phases.bumps_only]\n{phase}respond_to = ["vibration"]\n')
+    run = snn_rat.run_experiment(str(exp), out=tmp_path / "r", seed=0, figures=False,
+                                 overrides=(f"circuit.synapses[{k}].weight=2.0",))
+    s = run.summary["phases"]
+    assert s["every_cause"]["avoidances"]["color"] >= 1
+    assert s["bumps_only"]["avoidances_total"] == 0
+    assert len(run.phase("bumps_only").spike_trains()["motion"]) > 0
+    assert s["bumps_only"]["red_zone_entries"] >= 1
+    labels = [f"{p['pre']}->{p['post']}" for p in run.config["circuit"]["plastic"]]
+    red = labels.index("color_red->motion")
+    assert run.phase("bumps_only").stream("plastic_weights")[-1][red] != 0.05
+
+
+def test_the_pavlovian_experiment_is_spatial_memory_but_for_what_training_acts_on():
+    from dataclasses import replace
+
+    a, b = (load_experiment(n)[0] for n in ("spatial_memory", "spatial_memory_pavlovian"))
+    assert a.phases["training"].respond_to is None and b.phases["training"].respond_to == ("vibration",)
+    assert replace(b.phases["training"], respond_to=None) == a.phases["training"]
+    assert {k: v for k, v in b.phases.items() if k != "training"} == {k: v for k, v in a.phases.items()
+                                                                      if k != "training"}
+    assert (b.behaviour, b.arena, b.circuit, b.bindings) == (a.behaviour, a.arena, a.circuit, a.bindings)
+    assert b.set == ("circuit.plastic[0].tau_post_s=0.2", "circuit.plastic[1].tau_post_s=0.2")
+    c = load_circuit("spatial_memory")
+    assert [(p.pre, p.tau_post_s) for p in c.plastic[:2]] == [("color_red", 0.5), ("color_blue", 0.5)]

@@ -97,16 +97,18 @@ class AvoidanceController:
         return bearing
 
     def step(self, state: bh.BehaviourState, counts: np.ndarray, colors: dict, wall: tuple[float, float],
-             dt_s: float, rng: np.random.Generator, orient: bool = False, plastic_weights=()):
+             dt_s: float, rng: np.random.Generator, orient: bool = False, plastic_weights=(),
+             respond_to: tuple[str, ...] | None = None):
         """Returns ``(state, left, right, event)``: wheel surface speeds (m/s) and the
         avoidance started this tick, if any; ``orient``: the pose is not known (turn on
-        the spot to find the landmarks); ``plastic_weights``: the backend's, now."""
+        the spot to find the landmarks); ``plastic_weights``: the backend's, now;
+        ``respond_to``: the causes that start an avoidance (every cause when ``None``)."""
         if len(counts) != len(self.w_static):
             raise ValueError(f"{len(counts)} spike counts for a controller of {len(self.w_static)} neurons")
         w_in = self.weights_in(np.asarray(plastic_weights, dtype=float))
         cause = attribute(counts, w_in, self.cause_idx)
         state, v, w, event = bh.step(state, counts[self.motion_idx], cause,
                                      self.cue_bearing(colors), wall, dt_s, self.spec, rng, self.cruise_m_s,
-                                     orient)
+                                     orient, respond_to)
         left, right = bh.wheels(v, w, self.wheel_separation_m)
         return state, left, right, event

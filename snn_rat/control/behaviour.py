@@ -98,14 +98,19 @@ class Avoidance:
 
 def step(state: BehaviourState, motion_spikes: float, cause: str, color_bearing: float, wall: tuple[float, float], dt_s: float,
          spec: BehaviourSpec, rng: np.random.Generator,
-         cruise_m_s: float, orient: bool = False) -> tuple[BehaviourState, float, float, Avoidance | None]:
+         cruise_m_s: float, orient: bool = False,
+         respond_to: tuple[str, ...] | None = None) -> tuple[BehaviourState, float, float, Avoidance | None]:
     """One control tick: returns the new state, forward speed (m/s), turn rate (rad/s) and
     the avoidance that started this tick, if any (``cause`` names it).  ``wall`` is
     :func:`snn_rat.perception.lidar.wall_steer` of the tick's LiDAR scan; ``cruise_m_s``
-    the robot's cruise speed; ``orient``: the robot does not know where it is."""
+    the robot's cruise speed; ``orient``: the robot does not know where it is;
+    ``respond_to``: the causes whose motion spikes start an avoidance (``None``: every
+    cause; the others' spikes are ignored, as a phase whose bumps must come whatever the
+    robot has learned asks: ``respond_to = ["vibration"]``)."""
     nearest, side = wall
     event = None
-    if state.mode in ("explore", "orient") and motion_spikes >= spec.trigger_spikes:
+    if (state.mode in ("explore", "orient") and motion_spikes >= spec.trigger_spikes
+            and (respond_to is None or cause in respond_to)):
         event = Avoidance(cause, int(motion_spikes))
         if math.isfinite(color_bearing):
             sign = -1.0 if color_bearing > 0 else 1.0  # turn away from the cue

@@ -92,14 +92,17 @@ class ClosedLoop:
     def run_phase(self, name: str, duration_s: float, *, world_seed: int, rng: np.random.Generator,
                   world_options: dict | None = None, weights: np.ndarray | None = None,
                   learning: bool = False, vibration_on: bool = True, progress=None,
-                  stop=None, known_start=None, record_sensors: bool = False) -> PhaseData:
+                  stop=None, known_start=None, record_sensors: bool = False,
+                  respond_to: tuple[str, ...] | None = None) -> PhaseData:
         """Reset the world and the backend, then run ``duration_s`` of closed loop.
 
         ``known_start`` is the start pose the localiser is told (``None``: it must find
         the robot from the landmarks, a random start).
         ``weights`` (spec order) start the phase, the circuit file's by default;
         ``learning`` switches plasticity on; ``vibration_on = False`` silences the
-        vibration inputs; ``rng`` draws the behaviour's randomness.
+        vibration inputs; ``rng`` draws the behaviour's randomness; ``respond_to`` names
+        the causes whose motion spikes start an avoidance (every cause when ``None``:
+        :func:`snn_rat.control.behaviour.step`).
 
         ``stop`` (a callable, e.g. :class:`~snn_rat.core.signals.StopRequest`) is polled at
         every tick: when it returns true at tick ``k`` the phase ends there, holding ticks
@@ -123,6 +126,7 @@ class ClosedLoop:
             imu_t=np.zeros(n_imu), imu_v=np.zeros(n_imu),
             progress=progress, wall0=time.perf_counter())
         self._phase.stop = stop
+        self._phase.respond_to = respond_to
         self._phase.sensors = SensorRecorder() if record_sensors else None
         failure: BaseException | None = None
         hard = False
@@ -220,7 +224,7 @@ class ClosedLoop:
         plastic_w = self.backend.plastic_weights()
         state, left, right, event = self.controller.step(ps.state, counts, percept.colors, percept.wall,
                                                          self.T, ps.rng, orient=not localised,
-                                                         plastic_weights=plastic_w)
+                                                         plastic_weights=plastic_w, respond_to=ps.respond_to)
         ps.state = state
         # only the command waits on the observation: a world in its own process steps under
         # it while this one codes the drives of the coming neural steps and records the tick
@@ -293,6 +297,7 @@ class _PhaseState:
     n_imu: int = 0
     pending: bool = False
     stop: object = None
+    respond_to: tuple[str, ...] | None = None
     stopped: bool = False
     n_counted: int = 0   # rows of ``counts`` filled
     sensors: SensorRecorder | None = None

@@ -27,7 +27,7 @@ from ..analysis.behaviour import distance_to_arc, first_scored_onset_s, onsets, 
 from ..analysis.localisation import error_summary, pose_errors
 from ..backends import BACKENDS
 from ..backends.fixed_point import FixedPointFormat
-from ..control.behaviour import BehaviourSpec
+from ..control.behaviour import AVOIDANCE_CAUSES, BehaviourSpec
 from ..model.quantize import MAX_BITS, MIN_BITS
 from ..perception.localisation import MODES as LOCALISATION_MODES
 from ..perception.localisation import LocaliserSpec
@@ -62,6 +62,7 @@ class PhaseSpec:
     cue_offset_deg: float = 0.0  # every coloured arc rotated by this (deg, counter-clockwise)
     cue_off_after_s: float | None = None  # the arcs turn white at this time; the phase's measures count from then
     lesion: tuple[str, ...] = ()  # "PRE->POST" (neuron or population names): those plastic synapses start at their initial weights
+    respond_to: tuple[str, ...] | None = None  # the causes whose motion spikes start an avoidance; every cause when unset
 
     @property
     def scored_from_s(self) -> float:
@@ -79,6 +80,9 @@ class PhaseSpec:
         check.that(not self.lesion or self.weight == "learned", "lesion",
                    f"puts learned synapses back at their initial weights, so it needs weight = 'learned' "
                    f"(got weight = {self.weight!r})")
+        if self.respond_to is not None:
+            check.that(all(c in AVOIDANCE_CAUSES for c in self.respond_to), "respond_to",
+                       f"must name causes among {list(AVOIDANCE_CAUSES)} (got {list(self.respond_to)})")
         check.that(self.start in STARTS, "start", f"must be one of {STARTS} (got {self.start!r})")
         check.that(self.weight_bits == 0 or MIN_BITS <= self.weight_bits <= MAX_BITS, "weight_bits",
                    f"must be 0 (float) or {MIN_BITS}-{MAX_BITS} (got {self.weight_bits})")
@@ -339,7 +343,8 @@ def run_phase(loop, files: Files, name: str, phase: PhaseSpec, seed: int, learne
                              rng=seeding.rng(seed, f"behaviour/{streams}"), world_options=options,
                              weights=phase_weights(phase, files.circuit, learned),
                              learning=phase.plasticity, vibration_on=phase.vibration, progress=progress,
-                             stop=stop, known_start=known, record_sensors=record_sensors)
+                             stop=stop, known_start=known, record_sensors=record_sensors,
+                             respond_to=phase.respond_to)
     except (Interrupted, PhaseFailed) as cut:
         _add_zone(cut.record, files.arena)
         raise
