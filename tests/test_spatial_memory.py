@@ -219,6 +219,7 @@ def test_the_pavlovian_experiment_is_spatial_memory_but_for_what_training_acts_o
     assert {k: v for k, v in b.phases.items() if k != "training"} == {k: v for k, v in a.phases.items()
                                                                       if k != "training"}
     assert (b.behaviour, b.arena, b.circuit, b.bindings) == (a.behaviour, a.arena, a.circuit, a.bindings)
-    assert b.set == ("circuit.plastic[0].tau_post_s=0.2", "circuit.plastic[1].tau_post_s=0.2")
+    assert b.set == ("circuit.plastic[0].tau_post_s=0.2", "circuit.plastic[1].tau_post_s=0.2",
+                     "bindings.inputs.color_red.fraction_min=0.25", "bindings.inputs.color_blue.fraction_min=0.25")
     c = load_circuit("spatial_memory")
     assert [(p.pre, p.tau_post_s) for p in c.plastic[:2]] == [("color_red", 0.5), ("color_blue", 0.5)]
