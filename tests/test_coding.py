@@ -250,6 +250,6 @@ def test_respond_to_ignores_the_motion_spikes_of_the_causes_it_does_not_name():
         mode, ev, vw, next_draw = onset(cause, bumps_only)
         # ignored: the tick is the one with no motion spike, the random draws included
         rng = np.random.default_rng(0)
-        st0, v0, w0, ev0 = bh.step(bh.BehaviourState(), 0, cause, math.nan, open_field, 0.05, spec, rng, CRUISE)
+        st0, v0, w0, _ = bh.step(bh.BehaviourState(), 0, cause, math.nan, open_field, 0.05, spec, rng, CRUISE)
         assert ev is None and mode == st0.mode == "explore"
         assert vw == (v0, w0) and next_draw == rng.random()

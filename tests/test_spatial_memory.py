@@ -2,7 +2,6 @@
 the cues going off mid-phase, lesions, and their bad inputs."""
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -186,12 +185,10 @@ def test_a_phase_that_responds_to_bumps_only_ignores_what_red_fires(tmp_path):
     that drives towards red turns away from it, unless the phase responds to bumps only;
     then red still fires the motion neuron (and Oja's rule still learns from it), but no
     colour avoidance starts and the robot drives on into the bump area."""
-    import tomllib
-
     import snn_rat
 
-    circuit = tomllib.loads((Path(__file__).parents[1] / "circuits" / "spatial_memory.toml").read_text())
-    k = next(i for i, syn in enumerate(circuit["synapses"]) if (syn["pre"], syn["post"]) == ("color_red", "motion"))
+    synapses = load_circuit("spatial_memory").synapses
+    k = next(i for i, syn in enumerate(synapses) if (syn.pre, syn.post) == ("color_red", "motion"))
     exp = tmp_path / "respond.toml"
     phase = ('duration_s = 12.0\nbumpers = false\nvibration = false\nplasticity = true\nweight = "initial"\n'
              'streams = "same"\n')

@@ -42,6 +42,12 @@ ESCAPE_AT_WALL = ("explore", "follow")
 AVOIDANCE_CAUSES = ("vibration", "color", "place", "other")  # the causes attribute() names
 
 
+def check_causes(check, key: str, causes) -> None:
+    """``causes`` (a config list under ``key``) must name causes among :data:`AVOIDANCE_CAUSES`."""
+    check.that(all(c in AVOIDANCE_CAUSES for c in causes), key,
+               f"must name causes among {list(AVOIDANCE_CAUSES)} (got {list(causes)})")
+
+
 @dataclass(frozen=True)
 class BehaviourSpec:
     """The experiment's ``[behaviour]`` table.  The cruise speed is the robot's
@@ -68,8 +74,7 @@ class BehaviourSpec:
         check.positive(self, "tau_turn_s", "wall_distance_m", "wall_sector_deg",
                        "turn_rate_rad_s", "trigger_spikes", "orient_rate_rad_s")
         check.non_negative(self, "turn_std_rad_s", "backup_s", "backup_speed_m_s", "escape_s", "wall_turn_rad_s")
-        check.that(all(c in AVOIDANCE_CAUSES for c in self.backup_causes), "backup_causes",
-                   f"must name causes among {list(AVOIDANCE_CAUSES)} (got {list(self.backup_causes)})")
+        check_causes(check, "backup_causes", self.backup_causes)
         check.that(self.escape_at_wall in ESCAPE_AT_WALL, "escape_at_wall",
                    f"must be one of {list(ESCAPE_AT_WALL)} (got {self.escape_at_wall!r})")
         for key in ("turn_deg", "place_turn_deg"):

@@ -27,7 +27,7 @@ from ..analysis.behaviour import distance_to_arc, first_scored_onset_s, onsets, 
 from ..analysis.localisation import error_summary, pose_errors
 from ..backends import BACKENDS
 from ..backends.fixed_point import FixedPointFormat
-from ..control.behaviour import AVOIDANCE_CAUSES, BehaviourSpec
+from ..control.behaviour import BehaviourSpec, check_causes
 from ..model.quantize import MAX_BITS, MIN_BITS
 from ..perception.localisation import MODES as LOCALISATION_MODES
 from ..perception.localisation import LocaliserSpec
@@ -81,8 +81,7 @@ class PhaseSpec:
                    f"puts learned synapses back at their initial weights, so it needs weight = 'learned' "
                    f"(got weight = {self.weight!r})")
         if self.respond_to is not None:
-            check.that(all(c in AVOIDANCE_CAUSES for c in self.respond_to), "respond_to",
-                       f"must name causes among {list(AVOIDANCE_CAUSES)} (got {list(self.respond_to)})")
+            check_causes(check, "respond_to", self.respond_to)
         check.that(self.start in STARTS, "start", f"must be one of {STARTS} (got {self.start!r})")
         check.that(self.weight_bits == 0 or MIN_BITS <= self.weight_bits <= MAX_BITS, "weight_bits",
                    f"must be 0 (float) or {MIN_BITS}-{MAX_BITS} (got {self.weight_bits})")
