@@ -207,16 +207,24 @@ def test_a_phase_that_responds_to_bumps_only_ignores_what_red_fires(tmp_path):
     assert run.phase("bumps_only").stream("plastic_weights")[-1][red] != 0.05
 
 
-def test_the_pavlovian_experiment_is_spatial_memory_but_for_what_training_acts_on():
+def test_the_avoidance_experiment_is_spatial_memory_but_for_its_training():
+    """spatial_memory trains with the robot acting on its bumps only, with the colour post
+    trace and fraction_min of its circuit and bindings; spatial_memory_avoidance differs in
+    nothing but that its robot acts on every cause in training and those four keys."""
     from dataclasses import replace
 
-    a, b = (load_experiment(n)[0] for n in ("spatial_memory", "spatial_memory_pavlovian"))
-    assert a.phases["training"].respond_to is None and b.phases["training"].respond_to == ("vibration",)
-    assert replace(b.phases["training"], respond_to=None) == a.phases["training"]
+    from snn_rat.interface.bindings import load_bindings
+
+    a, b = (load_experiment(n)[0] for n in ("spatial_memory", "spatial_memory_avoidance"))
+    assert a.phases["training"].respond_to == ("vibration",) and b.phases["training"].respond_to is None
+    assert replace(a.phases["training"], respond_to=None) == b.phases["training"]
     assert {k: v for k, v in b.phases.items() if k != "training"} == {k: v for k, v in a.phases.items()
                                                                       if k != "training"}
     assert (b.behaviour, b.arena, b.circuit, b.bindings) == (a.behaviour, a.arena, a.circuit, a.bindings)
-    assert b.set == ("circuit.plastic[0].tau_post_s=0.2", "circuit.plastic[1].tau_post_s=0.2",
-                     "bindings.inputs.color_red.fraction_min=0.25", "bindings.inputs.color_blue.fraction_min=0.25")
+    assert a.set == () and b.set == ("circuit.plastic[0].tau_post_s=0.5", "circuit.plastic[1].tau_post_s=0.5",
+                                     "bindings.inputs.color_red.fraction_min=0.3",
+                                     "bindings.inputs.color_blue.fraction_min=0.3")
     c = load_circuit("spatial_memory")
-    assert [(p.pre, p.tau_post_s) for p in c.plastic[:2]] == [("color_red", 0.5), ("color_blue", 0.5)]
+    assert [(p.pre, p.tau_post_s) for p in c.plastic[:2]] == [("color_red", 0.2), ("color_blue", 0.2)]
+    bind = load_bindings("spatial_memory")
+    assert [bind.inputs[n].fraction_min for n in ("color_red", "color_blue")] == [0.25, 0.25]
