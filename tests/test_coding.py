@@ -184,6 +184,64 @@ def test_place_turn_deg_follows_turn_deg_unless_set_and_bad_ranges_name_the_key(
             build(bh.BehaviourSpec, {"place_turn_deg": bad}, "behaviour.toml")
 
 
+def test_a_place_memory_turns_the_robot_away_from_its_centre_and_backs_it_off_only_when_ahead():
+    from snn_rat.core.config import ConfigError, build
+
+    open_field = _open_floor(3.0, 50.0)
+    spec = bh.BehaviourSpec(place_turn_deg=(175.0, 180.0), place_turn="away_from_memory",
+                            backup_causes=("vibration", "place"))
+
+    def onset(bearing_deg, cause="place", seed=0):
+        st, v, w, ev = bh.step(bh.BehaviourState(), 1, cause, math.nan, open_field, 0.05, spec,
+                               np.random.default_rng(seed), CRUISE, memory_bearing=math.radians(bearing_deg))
+        return st, v, math.degrees(st.turn_sign * st.turn_s * spec.turn_rate_rad_s)
+
+    # the centre 30 deg to the left, ahead: back off, then turn right by 150 deg to face away
+    st, v, turn = onset(30.0)
+    assert st.mode == "backup" and v < 0 and turn == pytest.approx(-150.0)
+    st, v, turn = onset(-60.0)
+    assert st.mode == "backup" and turn == pytest.approx(120.0)
+    # the centre behind, 135 deg to the right: the robot already heads away; no backup, a 45 deg turn left
+    st, v, turn = onset(-135.0)
+    assert st.mode == "turn" and v == 0.0 and turn == pytest.approx(45.0)
+    # straight behind: a turn of no length, the escape straight on from the next tick
+    st, _, turn = onset(180.0)
+    assert st.mode == "escape" and st.time_left_s == spec.escape_s
+    # without a bearing (no pose estimate) the turn is place_turn_deg's; other causes ignore it
+    for seed in range(5):
+        st, _, turn = onset(float("nan"), seed=seed)
+        assert 175.0 <= abs(turn) <= 180.0
+        st, _, turn = onset(30.0, cause="color", seed=seed)
+        assert st.mode == "turn" and 120.0 <= abs(turn) <= 180.0
+    with pytest.raises(ConfigError, match="place_turn"):
+        build(bh.BehaviourSpec, {"place_turn": "sideways"}, "behaviour.toml")
+
+
+def test_the_place_memory_centre_is_the_fields_weighted_by_their_weights_onto_motion():
+    from snn_rat.control.avoidance import AvoidanceController
+    from snn_rat.tasks.closed_loop import place_field_centres
+
+    c, b = load_circuit("spatial_memory"), load_bindings("spatial_memory")
+    centres = place_field_centres(c, Encoder.from_bindings(c, b), 1.3)
+    # where each place neuron's three grid inputs peak together: the centres the bindings name
+    want = {"place_0": (0.46, -0.42), "place_1": (0.46, 0.0), "place_4": (0.8, 0.42), "place_5": (-0.7, 0.0)}
+    got = {c.neurons[k].name: (x, y) for k, x, y in centres}
+    assert len(got) == 8 and all(n.startswith("place_") for n in got)
+    for name, xy in want.items():
+        assert got[name] == pytest.approx(xy, abs=0.021)
+    ctl = AvoidanceController.for_circuit(c, "motion", {}, spec=bh.BehaviourSpec(place_turn="away_from_memory"),
+                                          cruise_m_s=0.2, wheel_separation_m=0.2, place_centres=centres)
+    w = np.zeros(len(c.neurons))
+    w[c.index("place_1")] = 1.5          # only the front of the bump area learned
+    x1, y1 = got["place_1"]
+    assert ctl.memory_bearing(w, (0.0, 0.0, 0.0)) == pytest.approx(math.atan2(y1, x1))
+    assert ctl.memory_bearing(w, (0.0, 0.0, math.pi / 2)) == pytest.approx(math.atan2(y1, x1) - math.pi / 2)
+    w[c.index("place_5")] = 1.5          # and, as much, the place in front of the blue arc
+    mid = ((x1 + got["place_5"][0]) / 2, (y1 + got["place_5"][1]) / 2)
+    assert ctl.memory_bearing(w, (0.5, 0.5, 0.0)) == pytest.approx(math.atan2(mid[1] - 0.5, mid[0] - 0.5))
+    assert math.isnan(ctl.memory_bearing(w, None)) and math.isnan(ctl.memory_bearing(w * 0, (0.0, 0.0, 0.0)))
+
+
 def test_an_escape_at_a_wall_ends_or_runs_on_steered_off_it_as_escape_at_wall_says():
     from snn_rat.core.config import ConfigError, build
 

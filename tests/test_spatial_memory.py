@@ -209,8 +209,9 @@ def test_a_phase_that_responds_to_bumps_only_ignores_what_red_fires(tmp_path):
 
 def test_the_avoidance_experiment_is_spatial_memory_but_for_its_training():
     """spatial_memory trains with the robot acting on its bumps only, with the colour post
-    trace and fraction_min of its circuit and bindings; spatial_memory_avoidance differs in
-    nothing but that its robot acts on every cause in training and those four keys."""
+    trace and fraction_min of its circuit and bindings, and turns away from its place
+    memory; spatial_memory_avoidance differs in nothing but that its robot acts on every
+    cause in training, turns back from a place, and those four keys."""
     from dataclasses import replace
 
     from snn_rat.interface.bindings import load_bindings
@@ -220,7 +221,9 @@ def test_the_avoidance_experiment_is_spatial_memory_but_for_its_training():
     assert replace(a.phases["training"], respond_to=None) == b.phases["training"]
     assert {k: v for k, v in b.phases.items() if k != "training"} == {k: v for k, v in a.phases.items()
                                                                       if k != "training"}
-    assert (b.behaviour, b.arena, b.circuit, b.bindings) == (a.behaviour, a.arena, a.circuit, a.bindings)
+    assert a.behaviour.place_turn == "away_from_memory" and b.behaviour.place_turn == "back"
+    assert replace(a.behaviour, place_turn="back") == b.behaviour
+    assert (b.arena, b.circuit, b.bindings) == (a.arena, a.circuit, a.bindings)
     assert a.set == () and b.set == ("circuit.plastic[0].tau_post_s=0.5", "circuit.plastic[1].tau_post_s=0.5",
                                      "bindings.inputs.color_red.fraction_min=0.3",
                                      "bindings.inputs.color_blue.fraction_min=0.3")

@@ -48,7 +48,9 @@ class AvoidanceController:
     indices of the input neurons whose spikes name it; ``w_static``: each neuron's fixed
     weight onto the motion neuron (0 where none); ``plastic_in``: ``(slot, neuron)`` of
     each plastic synapse onto the motion neuron, ``slot`` its index in the backend's
-    ``plastic_weights()``."""
+    ``plastic_weights()``; ``place_centres``: ``(neuron, x, y)`` of each place neuron's
+    field centre (m), for a behaviour whose place-caused turns face away from the place
+    memory (:meth:`memory_bearing`)."""
 
     spec: bh.BehaviourSpec
     cruise_m_s: float
@@ -57,6 +59,7 @@ class AvoidanceController:
     cause_idx: dict[str, tuple[int, ...]]
     w_static: tuple[float, ...]
     plastic_in: tuple[tuple[int, int], ...] = ()
+    place_centres: tuple[tuple[int, float, float], ...] = ()
 
     def __post_init__(self):
         if not self.w_static:
@@ -96,19 +99,37 @@ class AvoidanceController:
                 best, bearing = blob.fraction, blob.bearing_rad
         return bearing
 
+    def memory_bearing(self, w_in: np.ndarray, pose) -> float:
+        """Bearing (rad, counter-clockwise from the heading, in ``[-pi, pi)``) of the place
+        memory's centre seen from ``pose = (x, y, yaw)``: the place fields' centres
+        weighted by their weights onto the motion neuron now,
+        ``c = sum_i w_i c_i / sum_i w_i``.  NaN without a pose, place centres or weight."""
+        if pose is None or not self.place_centres:
+            return math.nan
+        w = np.array([max(float(w_in[i]), 0.0) for i, _, _ in self.place_centres])
+        if w.sum() <= 0:
+            return math.nan
+        xy = np.array([(x, y) for _, x, y in self.place_centres])
+        cx, cy = w @ xy / w.sum()
+        x, y, yaw = pose
+        return math.remainder(math.atan2(cy - y, cx - x) - yaw, 2 * math.pi)
+
     def step(self, state: bh.BehaviourState, counts: np.ndarray, colors: dict, wall: tuple[float, float],
              dt_s: float, rng: np.random.Generator, orient: bool = False, plastic_weights=(),
-             respond_to: tuple[str, ...] | None = None):
+             respond_to: tuple[str, ...] | None = None, pose=None):
         """Returns ``(state, left, right, event)``: wheel surface speeds (m/s) and the
         avoidance started this tick, if any; ``orient``: the pose is not known (turn on
         the spot to find the landmarks); ``plastic_weights``: the backend's, now;
-        ``respond_to``: the causes that start an avoidance (every cause when ``None``)."""
+        ``respond_to``: the causes that start an avoidance (every cause when ``None``);
+        ``pose``: the pose estimate ``(x, y, yaw)``, or ``None`` when it is not known."""
         if len(counts) != len(self.w_static):
             raise ValueError(f"{len(counts)} spike counts for a controller of {len(self.w_static)} neurons")
         w_in = self.weights_in(np.asarray(plastic_weights, dtype=float))
         cause = attribute(counts, w_in, self.cause_idx)
+        memory = (self.memory_bearing(w_in, pose) if cause == "place" and self.spec.place_turn == "away_from_memory"
+                  else math.nan)
         state, v, w, event = bh.step(state, counts[self.motion_idx], cause,
                                      self.cue_bearing(colors), wall, dt_s, self.spec, rng, self.cruise_m_s,
-                                     orient, respond_to)
+                                     orient, respond_to, memory)
         left, right = bh.wheels(v, w, self.wheel_separation_m)
         return state, left, right, event

@@ -17,7 +17,13 @@ with ``b`` the wheel separation.
   sees the colour (else in a random direction), by an angle drawn from ``turn_deg``
   (``place_turn_deg`` when place memory caused it, ``turn_deg`` when that is unset: a
   place neuron says where, not which way, and ``[175, 180]`` turns the robot back the way
-  it came); then it drives straight for ``escape_s`` before exploring again.  Motion
+  it came).  With ``place_turn = "away_from_memory"`` a place-caused avoidance turns the
+  robot instead to face away from the centre of its place memory (the place fields'
+  centres weighted by their weights onto the motion neuron, at the bearing ``b`` the
+  controller reads off the pose estimate: a turn by ``b + pi`` wrapped to ``[-pi, pi)``),
+  and backs it off first only when that centre lies ahead (``|b| < 90 deg``): a robot
+  already heading away from what it remembers goes on.  Then it drives straight for
+  ``escape_s`` before exploring again.  Motion
   spikes during an avoidance do not start another one.  A wall closer than
   ``wall_distance_m`` ahead during the escape ends it (``escape_at_wall = "explore"``),
   or steers it off the wall as exploring does while it runs its full ``escape_s``
@@ -39,6 +45,7 @@ import numpy as np
 
 MODES = ("explore", "backup", "turn", "escape", "orient")
 ESCAPE_AT_WALL = ("explore", "follow")
+PLACE_TURNS = ("back", "away_from_memory")
 AVOIDANCE_CAUSES = ("vibration", "color", "place", "other")  # the causes attribute() names
 
 
@@ -66,6 +73,7 @@ class BehaviourSpec:
     turn_rate_rad_s: float = 2.5
     turn_deg: tuple[float, float] = (120.0, 180.0)
     place_turn_deg: tuple[float, float] | None = None  # None: turn_deg
+    place_turn: str = "back"  # or "away_from_memory"
     escape_s: float = 1.5
     escape_at_wall: str = "explore"  # or "follow"
     orient_rate_rad_s: float = 1.2
@@ -77,6 +85,8 @@ class BehaviourSpec:
         check_causes(check, "backup_causes", self.backup_causes)
         check.that(self.escape_at_wall in ESCAPE_AT_WALL, "escape_at_wall",
                    f"must be one of {list(ESCAPE_AT_WALL)} (got {self.escape_at_wall!r})")
+        check.that(self.place_turn in PLACE_TURNS, "place_turn",
+                   f"must be one of {list(PLACE_TURNS)} (got {self.place_turn!r})")
         for key in ("turn_deg", "place_turn_deg"):
             lo_hi = getattr(self, key)
             if lo_hi is not None:
@@ -104,14 +114,17 @@ class Avoidance:
 def step(state: BehaviourState, motion_spikes: float, cause: str, color_bearing: float, wall: tuple[float, float], dt_s: float,
          spec: BehaviourSpec, rng: np.random.Generator,
          cruise_m_s: float, orient: bool = False,
-         respond_to: tuple[str, ...] | None = None) -> tuple[BehaviourState, float, float, Avoidance | None]:
+         respond_to: tuple[str, ...] | None = None,
+         memory_bearing: float = math.nan) -> tuple[BehaviourState, float, float, Avoidance | None]:
     """One control tick: returns the new state, forward speed (m/s), turn rate (rad/s) and
     the avoidance that started this tick, if any (``cause`` names it).  ``wall`` is
     :func:`snn_rat.perception.lidar.wall_steer` of the tick's LiDAR scan; ``cruise_m_s``
     the robot's cruise speed; ``orient``: the robot does not know where it is;
     ``respond_to``: the causes whose motion spikes start an avoidance (``None``: every
     cause; the others' spikes are ignored, as a phase whose bumps must come whatever the
-    robot has learned asks: ``respond_to = ["vibration"]``)."""
+    robot has learned asks: ``respond_to = ["vibration"]``); ``memory_bearing``: the
+    bearing (rad, counter-clockwise from the heading) of the place memory's centre, NaN
+    when unknown (then a place-caused turn is ``place_turn_deg``'s)."""
     nearest, side = wall
     event = None
     if (state.mode in ("explore", "orient") and motion_spikes >= spec.trigger_spikes
@@ -123,8 +136,13 @@ def step(state: BehaviourState, motion_spikes: float, cause: str, color_bearing:
             sign = 1.0 if rng.random() < 0.5 else -1.0
         turn = spec.place_turn_deg if cause == "place" and spec.place_turn_deg is not None else spec.turn_deg
         angle = math.radians(rng.uniform(*turn))
+        backup = cause in spec.backup_causes
+        if cause == "place" and spec.place_turn == "away_from_memory" and math.isfinite(memory_bearing):
+            away = math.remainder(memory_bearing + math.pi, 2 * math.pi)  # the turn that faces away
+            sign, angle = (1.0 if away >= 0 else -1.0), abs(away)
+            backup = backup and abs(memory_bearing) < math.pi / 2
         turn_s = angle / spec.turn_rate_rad_s
-        if cause in spec.backup_causes and spec.backup_s > 0:
+        if backup and spec.backup_s > 0:
             state = BehaviourState("backup", spec.backup_s, sign, 0.0, turn_s)
         else:
             state = BehaviourState("turn", turn_s, sign, 0.0, turn_s)

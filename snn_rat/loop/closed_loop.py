@@ -224,7 +224,8 @@ class ClosedLoop:
         plastic_w = self.backend.plastic_weights()
         state, left, right, event = self.controller.step(ps.state, counts, percept.colors, percept.wall,
                                                          self.T, ps.rng, orient=not localised,
-                                                         plastic_weights=plastic_w, respond_to=ps.respond_to)
+                                                         plastic_weights=plastic_w, respond_to=ps.respond_to,
+                                                         pose=(pose.x, pose.y, pose.yaw) if localised else None)
         ps.state = state
         # only the command waits on the observation: a world in its own process steps under
         # it while this one codes the drives of the coming neural steps and records the tick

@@ -269,18 +269,43 @@ def make_loop(exp: ClosedLoopExperiment, seed: int = 0, overrides: tuple[str, ..
         backend = make_backend_for(exp, circuit, seed, T, nir_path)
         cause_idx = {c: tuple(circuit.index(k) for k in bindings.of_channel(c)) for c in ("vibration", "color")}
         cause_idx["place"] = tuple(i for i, nrn in enumerate(circuit.neurons) if nrn.group == "place")
+        encoder = Encoder.from_bindings(circuit, bindings, dt_s=backend.dt_s)
+        centres = (place_field_centres(circuit, encoder, f.arena.radius_m)
+                   if exp.behaviour.place_turn == "away_from_memory" else ())
         controller = AvoidanceController.for_circuit(
             circuit, bindings.actuator("avoidance"), cause_idx, spec=exp.behaviour,
-            cruise_m_s=f.robot.cruise_speed_m_s, wheel_separation_m=f.robot.wheel_separation_m)
+            cruise_m_s=f.robot.cruise_speed_m_s, wheel_separation_m=f.robot.wheel_separation_m,
+            place_centres=centres)
         localiser = Localiser(exp.localiser, ArenaMap.from_arena(f.arena),
                               link_offset_m(f.urdf, f.robot.camera.link)[:2], mode=exp.localisation)
-        loop = ClosedLoop(backend, world, Encoder.from_bindings(circuit, bindings, dt_s=backend.dt_s),
+        loop = ClosedLoop(backend, world, encoder,
                           Perception(bindings.colors(), exp.behaviour.wall_sector_deg), controller,
                           circuit.plastic_labels(), localiser=localiser)
     except BaseException:
         world.close()
         raise
     return loop, f
+
+
+def place_field_centres(circuit, encoder, radius_m: float, step_m: float = 0.02) -> tuple[tuple[int, float, float], ...]:
+    """Where each place neuron's grid input peaks in the arena: ``(neuron, x, y)`` (m) per
+    place neuron with grid inputs, the maximum over a ``step_m`` lattice inside ``radius_m``
+    of ``sum_g w_g r_g(p)``, its synapses' weights times their grid neurons' rates at the
+    pose ``p`` as the encoder codes them (:func:`snn_rat.spatial.grid.grid_rate`)."""
+    from ..spatial.grid import grid_rate
+
+    xs = np.arange(-radius_m, radius_m + step_m / 2, step_m)
+    X, Y = np.meshgrid(xs, xs, indexing="ij")
+    inside = X ** 2 + Y ** 2 <= radius_m ** 2
+    P = np.stack([X[inside], Y[inside]], -1)
+    rate = {int(i): grid_rate(P, cell) for i, cell in zip(encoder.grid_idx, encoder.grid_cells)}
+    out = []
+    for k, nrn in enumerate(circuit.neurons):
+        syns = [s for s in circuit.synapses if s.post == nrn.name and circuit.index(s.pre) in rate]
+        if nrn.group == "place" and syns:
+            j = int(np.argmax(sum(s.weight * rate[circuit.index(s.pre)] for s in syns)))
+            out.append((k, float(P[j, 0]), float(P[j, 1])))
+    return tuple(out)
 
 
 def lesioned(circuit, lesion: tuple[str, ...]) -> list[int]:
