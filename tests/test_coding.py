@@ -204,14 +204,22 @@ def test_a_place_memory_turns_the_robot_away_from_its_centre_and_backs_it_off_on
     # the centre behind, 135 deg to the right: the robot already heads away; no backup, a 45 deg turn left
     st, v, turn = onset(-135.0)
     assert st.mode == "turn" and v == 0.0 and turn == pytest.approx(45.0)
-    # straight behind: a turn of no length, the escape straight on from the next tick
-    st, _, turn = onset(180.0)
-    assert st.mode == "escape" and st.time_left_s == spec.escape_s
+    # across +-180 deg: the centre 170 deg to the right, a 10 deg turn to the left, and mirrored
+    assert onset(-170.0)[2] == pytest.approx(10.0) and onset(170.0)[2] == pytest.approx(-10.0)
+    # straight behind, or within half a tick's turn of it: no turn, the escape straight on at once
+    for b in (180.0, -180.0, 178.6):
+        st, v, w, ev = bh.step(bh.BehaviourState(), 1, "place", math.nan, open_field, 0.05, spec,
+                               np.random.default_rng(0), CRUISE, memory_bearing=math.radians(b))
+        assert ev.cause == "place" and st.mode == "escape" and (v, w) == (CRUISE, 0.0)
+    st, v, w, ev = bh.step(bh.BehaviourState(), 1, "place", math.nan, open_field, 0.05, spec,
+                           np.random.default_rng(0), CRUISE, memory_bearing=math.radians(176.0))
+    assert (v, w) == (0.0, -spec.turn_rate_rad_s)  # 4 deg, more than half a tick's turn: one tick of it
     # without a bearing (no pose estimate) the turn is place_turn_deg's; other causes ignore it
+    # (a colour onset would turn by 30 deg if the memory's turn were applied to it)
     for seed in range(5):
         st, _, turn = onset(float("nan"), seed=seed)
         assert 175.0 <= abs(turn) <= 180.0
-        st, _, turn = onset(30.0, cause="color", seed=seed)
+        st, _, turn = onset(150.0, cause="color", seed=seed)
         assert st.mode == "turn" and 120.0 <= abs(turn) <= 180.0
     with pytest.raises(ConfigError, match="place_turn"):
         build(bh.BehaviourSpec, {"place_turn": "sideways"}, "behaviour.toml")
@@ -222,13 +230,14 @@ def test_the_place_memory_centre_is_the_fields_weighted_by_their_weights_onto_mo
     from snn_rat.tasks.closed_loop import place_field_centres
 
     c, b = load_circuit("spatial_memory"), load_bindings("spatial_memory")
-    centres = place_field_centres(c, Encoder.from_bindings(c, b), 1.3)
+    centres = place_field_centres(c, b, Encoder.from_bindings(c, b), 1.3)
     # where each place neuron's three grid inputs peak together: the centres the bindings name
-    want = {"place_0": (0.46, -0.42), "place_1": (0.46, 0.0), "place_4": (0.8, 0.42), "place_5": (-0.7, 0.0)}
+    want = {"place_0": (0.46, -0.42), "place_1": (0.46, 0.0), "place_2": (0.46, 0.42), "place_3": (0.8, -0.42),
+            "place_4": (0.8, 0.42), "place_5": (-0.7, 0.0), "place_6": (-0.55, 0.75), "place_7": (-0.55, -0.75)}
     got = {c.neurons[k].name: (x, y) for k, x, y in centres}
-    assert len(got) == 8 and all(n.startswith("place_") for n in got)
+    assert set(got) == set(want)
     for name, xy in want.items():
-        assert got[name] == pytest.approx(xy, abs=0.021)
+        assert got[name] == pytest.approx(xy, abs=0.011), name
     ctl = AvoidanceController.for_circuit(c, "motion", {}, spec=bh.BehaviourSpec(place_turn="away_from_memory"),
                                           cruise_m_s=0.2, wheel_separation_m=0.2, place_centres=centres)
     w = np.zeros(len(c.neurons))
@@ -236,9 +245,14 @@ def test_the_place_memory_centre_is_the_fields_weighted_by_their_weights_onto_mo
     x1, y1 = got["place_1"]
     assert ctl.memory_bearing(w, (0.0, 0.0, 0.0)) == pytest.approx(math.atan2(y1, x1))
     assert ctl.memory_bearing(w, (0.0, 0.0, math.pi / 2)) == pytest.approx(math.atan2(y1, x1) - math.pi / 2)
-    w[c.index("place_5")] = 1.5          # and, as much, the place in front of the blue arc
-    mid = ((x1 + got["place_5"][0]) / 2, (y1 + got["place_5"][1]) / 2)
-    assert ctl.memory_bearing(w, (0.5, 0.5, 0.0)) == pytest.approx(math.atan2(mid[1] - 0.5, mid[0] - 0.5))
+    w[c.index("place_5")] = 0.5          # a third as much: the place in front of the blue arc
+    w[c.index("place_6")] = -1.0         # a negative weight counts nothing
+    x5, y5 = got["place_5"]
+    cx, cy = (1.5 * x1 + 0.5 * x5) / 2.0, (1.5 * y1 + 0.5 * y5) / 2.0
+    assert ctl.memory_bearing(w, (0.5, 0.5, 0.0)) == pytest.approx(math.atan2(cy - 0.5, cx - 0.5))
+    # seen from beyond it, facing +x: the bearing wraps to (-pi, pi]
+    assert ctl.memory_bearing(w, (cx + 1.0, cy, 0.0)) == pytest.approx(math.pi)
+    assert ctl.memory_bearing(w, (cx + 1.0, cy + 1e-6, 0.0)) == pytest.approx(-math.pi, abs=1e-5)
     assert math.isnan(ctl.memory_bearing(w, None)) and math.isnan(ctl.memory_bearing(w * 0, (0.0, 0.0, 0.0)))
 
 

@@ -114,6 +114,15 @@ def test_bad_spatial_memory_phase_keys_name_the_file_and_key(override, key):
     assert key in str(e.value) and "spatial_memory.toml" in str(e.value)
 
 
+def test_turning_away_from_a_place_memory_needs_place_neurons_and_names_the_key():
+    ok = load_experiment("two_colours")[0]
+    assert ok.behaviour.place_turn == "back"
+    with pytest.raises(ConfigError) as e:
+        load_experiment("two_colours", ('behaviour.place_turn="away_from_memory"',))
+    assert "behaviour.place_turn" in str(e.value) and "two_colours.toml" in str(e.value)
+    assert "no place neuron" in str(e.value)
+
+
 def test_spatial_memory_circuit_has_one_field_per_place_cell_in_the_rate_model():
     """The grid sets of the bindings put exactly one firing centre of all three lattices on
     each place cell's centre inside the arena (the rate model of eq. 1-3, 7)."""

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..spatial.place import observe_landmarks
 from . import behaviour as bh
 
 CAUSES = tuple(c for c in bh.AVOIDANCE_CAUSES if c != "other")  # "other": no input of these spiked
@@ -100,19 +101,17 @@ class AvoidanceController:
         return bearing
 
     def memory_bearing(self, w_in: np.ndarray, pose) -> float:
-        """Bearing (rad, counter-clockwise from the heading, in ``[-pi, pi)``) of the place
+        """Bearing (rad, counter-clockwise from the heading, in ``(-pi, pi]``) of the place
         memory's centre seen from ``pose = (x, y, yaw)``: the place fields' centres
-        weighted by their weights onto the motion neuron now,
+        weighted by their weights onto the motion neuron now (negative weights count 0),
         ``c = sum_i w_i c_i / sum_i w_i``.  NaN without a pose, place centres or weight."""
         if pose is None or not self.place_centres:
             return math.nan
         w = np.array([max(float(w_in[i]), 0.0) for i, _, _ in self.place_centres])
         if w.sum() <= 0:
             return math.nan
-        xy = np.array([(x, y) for _, x, y in self.place_centres])
-        cx, cy = w @ xy / w.sum()
-        x, y, yaw = pose
-        return math.remainder(math.atan2(cy - y, cx - x) - yaw, 2 * math.pi)
+        centre = w @ np.array([(x, y) for _, x, y in self.place_centres]) / w.sum()
+        return float(observe_landmarks(pose[:2], pose[2], centre[None])[1][0])
 
     def step(self, state: bh.BehaviourState, counts: np.ndarray, colors: dict, wall: tuple[float, float],
              dt_s: float, rng: np.random.Generator, orient: bool = False, plastic_weights=(),
@@ -126,8 +125,9 @@ class AvoidanceController:
             raise ValueError(f"{len(counts)} spike counts for a controller of {len(self.w_static)} neurons")
         w_in = self.weights_in(np.asarray(plastic_weights, dtype=float))
         cause = attribute(counts, w_in, self.cause_idx)
-        memory = (self.memory_bearing(w_in, pose) if cause == "place" and self.spec.place_turn == "away_from_memory"
-                  else math.nan)
+        starts = counts[self.motion_idx] >= self.spec.trigger_spikes and state.mode in ("explore", "orient")
+        memory = (self.memory_bearing(w_in, pose)
+                  if starts and cause == "place" and self.spec.place_turn == "away_from_memory" else math.nan)
         state, v, w, event = bh.step(state, counts[self.motion_idx], cause,
                                      self.cue_bearing(colors), wall, dt_s, self.spec, rng, self.cruise_m_s,
                                      orient, respond_to, memory)

@@ -20,10 +20,11 @@ with ``b`` the wheel separation.
   it came).  With ``place_turn = "away_from_memory"`` a place-caused avoidance turns the
   robot instead to face away from the centre of its place memory (the place fields'
   centres weighted by their weights onto the motion neuron, at the bearing ``b`` the
-  controller reads off the pose estimate: a turn by ``b + pi`` wrapped to ``[-pi, pi)``),
+  controller reads off the pose estimate: a turn by ``b + pi`` wrapped to ``(-pi, pi]``),
   and backs it off first only when that centre lies ahead (``|b| < 90 deg``): a robot
-  already heading away from what it remembers goes on.  Then it drives straight for
-  ``escape_s`` before exploring again.  Motion
+  already heading away from what it remembers goes on.  A turn lasts whole ticks at
+  ``turn_rate_rad_s``; one shorter than half a tick is none.  Then the robot drives
+  straight for ``escape_s`` before exploring again.  Motion
   spikes during an avoidance do not start another one.  A wall closer than
   ``wall_distance_m`` ahead during the escape ends it (``escape_at_wall = "explore"``),
   or steers it off the wall as exploring does while it runs its full ``escape_s``
@@ -42,6 +43,8 @@ import math
 from dataclasses import dataclass, replace
 
 import numpy as np
+
+from ..spatial.place import wrap_angle
 
 MODES = ("explore", "backup", "turn", "escape", "orient")
 ESCAPE_AT_WALL = ("explore", "follow")
@@ -138,12 +141,14 @@ def step(state: BehaviourState, motion_spikes: float, cause: str, color_bearing:
         angle = math.radians(rng.uniform(*turn))
         backup = cause in spec.backup_causes
         if cause == "place" and spec.place_turn == "away_from_memory" and math.isfinite(memory_bearing):
-            away = math.remainder(memory_bearing + math.pi, 2 * math.pi)  # the turn that faces away
+            away = float(wrap_angle(memory_bearing + math.pi))  # the turn that faces away
             sign, angle = (1.0 if away >= 0 else -1.0), abs(away)
             backup = backup and abs(memory_bearing) < math.pi / 2
         turn_s = angle / spec.turn_rate_rad_s
         if backup and spec.backup_s > 0:
             state = BehaviourState("backup", spec.backup_s, sign, 0.0, turn_s)
+        elif turn_s < dt_s / 2:
+            state = BehaviourState("escape", spec.escape_s, sign, 0.0)
         else:
             state = BehaviourState("turn", turn_s, sign, 0.0, turn_s)
 
@@ -152,7 +157,8 @@ def step(state: BehaviourState, motion_spikes: float, cause: str, color_bearing:
         v, w = -spec.backup_speed_m_s, 0.0
         left = state.time_left_s - dt_s
         state = (replace(state, time_left_s=left) if left > 1e-9
-                 else BehaviourState("turn", state.turn_s, state.turn_sign, 0.0, state.turn_s))
+                 else BehaviourState("turn", state.turn_s, state.turn_sign, 0.0, state.turn_s) if state.turn_s >= dt_s / 2
+                 else BehaviourState("escape", spec.escape_s, state.turn_sign, 0.0))
         return state, v, w, event
     if mode == "turn":
         v, w = 0.0, state.turn_sign * spec.turn_rate_rad_s

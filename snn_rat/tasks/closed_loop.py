@@ -177,6 +177,10 @@ def resolve_files(exp: ClosedLoopExperiment, overrides: tuple[str, ...] = ()) ->
                 raise ConfigError("experiment", f"phases.{name}.lesion[{i}]",
                                   f"{item!r} names no plastic synapse of circuit {circuit.name!r} "
                                   f"(plastic: {', '.join(circuit.plastic_labels())})")
+    if exp.behaviour.place_turn == "away_from_memory" and not place_grid_inputs(circuit, bindings.of_channel("grid")):
+        raise ConfigError("experiment", "behaviour.place_turn",
+                          f"'away_from_memory' turns away from the place fields' centres, and circuit "
+                          f"{circuit.name!r} has no place neuron with grid inputs")
     files = Files(arena, robot, urdf, circuit, bindings)
     check_memory(exp, files)
     return files
@@ -270,7 +274,7 @@ def make_loop(exp: ClosedLoopExperiment, seed: int = 0, overrides: tuple[str, ..
         cause_idx = {c: tuple(circuit.index(k) for k in bindings.of_channel(c)) for c in ("vibration", "color")}
         cause_idx["place"] = tuple(i for i, nrn in enumerate(circuit.neurons) if nrn.group == "place")
         encoder = Encoder.from_bindings(circuit, bindings, dt_s=backend.dt_s)
-        centres = (place_field_centres(circuit, encoder, f.arena.radius_m)
+        centres = (place_field_centres(circuit, bindings, encoder, f.arena.radius_m)
                    if exp.behaviour.place_turn == "away_from_memory" else ())
         controller = AvoidanceController.for_circuit(
             circuit, bindings.actuator("avoidance"), cause_idx, spec=exp.behaviour,
@@ -287,24 +291,34 @@ def make_loop(exp: ClosedLoopExperiment, seed: int = 0, overrides: tuple[str, ..
     return loop, f
 
 
-def place_field_centres(circuit, encoder, radius_m: float, step_m: float = 0.02) -> tuple[tuple[int, float, float], ...]:
-    """Where each place neuron's grid input peaks in the arena: ``(neuron, x, y)`` (m) per
-    place neuron with grid inputs, the maximum over a ``step_m`` lattice inside ``radius_m``
-    of ``sum_g w_g r_g(p)``, its synapses' weights times their grid neurons' rates at the
-    pose ``p`` as the encoder codes them (:func:`snn_rat.spatial.grid.grid_rate`)."""
-    from ..spatial.grid import grid_rate
+def place_grid_inputs(circuit, grid_neurons) -> dict[int, list[str]]:
+    """Each place neuron's index -> the names of the grid neurons (``grid_neurons``, the
+    neurons the bindings drive from a ``grid`` channel) that project onto it."""
+    grid = set(grid_neurons)
+    out: dict[int, list[str]] = {}
+    for syn in circuit.synapses:
+        k = circuit.index(syn.post)
+        if syn.pre in grid and circuit.neurons[k].group == "place":
+            out.setdefault(k, []).append(syn.pre)
+    return out
 
-    xs = np.arange(-radius_m, radius_m + step_m / 2, step_m)
-    X, Y = np.meshgrid(xs, xs, indexing="ij")
-    inside = X ** 2 + Y ** 2 <= radius_m ** 2
-    P = np.stack([X[inside], Y[inside]], -1)
-    rate = {int(i): grid_rate(P, cell) for i, cell in zip(encoder.grid_idx, encoder.grid_cells)}
+
+def place_field_centres(circuit, bindings, encoder, radius_m: float,
+                        bin_m: float = 0.01) -> tuple[tuple[int, float, float], ...]:
+    """Where each place neuron's field lies in the rate model: ``(neuron, x, y)`` (m) per
+    place neuron with grid inputs, the peak inside ``radius_m``, on ``bin_m`` bins, of the
+    summed rates of its grid inputs as the encoder codes them (:class:`snn_rat.spatial.place.PlaceCell`)."""
+    from ..analysis import square_edges
+    from ..analysis.ratemap import ideal_rate_map
+    from ..spatial.place import PlaceCell
+
+    cell = {circuit.neurons[int(i)].name: c for i, c in zip(encoder.grid_idx, encoder.grid_cells)}
+    edges = square_edges(radius_m, bin_m)
     out = []
-    for k, nrn in enumerate(circuit.neurons):
-        syns = [s for s in circuit.synapses if s.post == nrn.name and circuit.index(s.pre) in rate]
-        if nrn.group == "place" and syns:
-            j = int(np.argmax(sum(s.weight * rate[circuit.index(s.pre)] for s in syns)))
-            out.append((k, float(P[j, 0]), float(P[j, 1])))
+    for k, pre in sorted(place_grid_inputs(circuit, bindings.of_channel("grid")).items()):
+        rm = ideal_rate_map(PlaceCell(tuple(cell[g] for g in pre)).drive, edges, mask_radius_m=radius_m)
+        i, j = np.unravel_index(np.nanargmax(rm.rate), rm.rate.shape)
+        out.append((k, float(rm.centres[0][i]), float(rm.centres[1][j])))
     return tuple(out)
 
 
