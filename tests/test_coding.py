@@ -227,7 +227,7 @@ def test_a_place_memory_turns_the_robot_away_from_its_centre_and_backs_it_off_on
 
 def test_the_place_memory_centre_is_the_fields_weighted_by_their_weights_onto_motion():
     from snn_rat.control.avoidance import AvoidanceController
-    from snn_rat.tasks.closed_loop import place_field_centres
+    from snn_rat.interface.encoder import place_field_centres
 
     c, b = load_circuit("spatial_memory"), load_bindings("spatial_memory")
     centres = place_field_centres(c, b, Encoder.from_bindings(c, b), 1.3)

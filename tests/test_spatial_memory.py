@@ -185,6 +185,18 @@ def test_spatial_memory_run_scores_from_cue_off_lesions_and_draws_its_memory(tmp
 
     ax = plot_memory_map(run)
     assert len(ax.collections) > 8 and "Spatial memory after training" in ax.get_title()
+    # the centre its place avoidances turn away from: the fields' centres weighted by the learned weights
+    from snn_rat.control.avoidance import memory_centre
+    from snn_rat.interface.bindings import load_bindings
+    from snn_rat.interface.encoder import Encoder, place_field_centres
+
+    c, b = load_circuit("spatial_memory"), load_bindings("spatial_memory")
+    w_in = np.zeros(len(c.neurons))
+    for p in labels:
+        w_in[c.index(p["pre"])] = ends[f"{p['pre']}->{p['post']}"]
+    want = memory_centre(place_field_centres(c, b, Encoder.from_bindings(c, b), 1.3), w_in)
+    marks = [ln for ln in ax.get_lines() if ln.get_label().startswith("memory centre")]
+    assert len(marks) == 1 and tuple(np.ravel(marks[0].get_xydata())) == pytest.approx(want)
     fig = plot_test_phases(run)
     assert [a.get_title().split(" (")[0] for a in fig.axes] == ["cue_hidden", "place_lesion", "intact", "control"]
 

@@ -43,6 +43,17 @@ def attribute(counts: np.ndarray, w_in: np.ndarray, cause_idx: dict[str, tuple[i
     return "color" if q["color"] >= q["place"] else "place"
 
 
+def memory_centre(place_centres, w_in) -> tuple[float, float] | None:
+    """The centre of the place memory: ``c = sum_i w_i c_i / sum_i w_i`` over the place
+    fields' centres ``(neuron, x, y)`` (m), ``w_i = max(w_in[neuron], 0)`` each neuron's
+    weight onto the motion neuron; ``None`` when no place has a weight."""
+    w = np.array([max(float(w_in[i]), 0.0) for i, _, _ in place_centres])
+    if not len(w) or w.sum() <= 0:
+        return None
+    cx, cy = w @ np.array([(x, y) for _, x, y in place_centres]) / w.sum()
+    return float(cx), float(cy)
+
+
 @dataclass(frozen=True)
 class AvoidanceController:
     """``motion_idx``: the neuron bound to the avoidance actuator; ``cause_idx``: cause ->
@@ -105,13 +116,10 @@ class AvoidanceController:
         memory's centre seen from ``pose = (x, y, yaw)``: the place fields' centres
         weighted by their weights onto the motion neuron now (negative weights count 0),
         ``c = sum_i w_i c_i / sum_i w_i``.  NaN without a pose, place centres or weight."""
-        if pose is None or not self.place_centres:
+        centre = memory_centre(self.place_centres, w_in)
+        if pose is None or centre is None:
             return math.nan
-        w = np.array([max(float(w_in[i]), 0.0) for i, _, _ in self.place_centres])
-        if w.sum() <= 0:
-            return math.nan
-        centre = w @ np.array([(x, y) for _, x, y in self.place_centres]) / w.sum()
-        return float(observe_landmarks(pose[:2], pose[2], centre[None])[1][0])
+        return float(observe_landmarks(pose[:2], pose[2], np.array([centre]))[1][0])
 
     def step(self, state: bh.BehaviourState, counts: np.ndarray, colors: dict, wall: tuple[float, float],
              dt_s: float, rng: np.random.Generator, orient: bool = False, plastic_weights=(),

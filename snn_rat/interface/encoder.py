@@ -11,9 +11,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..analysis import square_edges
+from ..analysis.ratemap import ideal_rate_map
 from ..model.circuit import CircuitSpec, LifParams
 from ..spatial import GridCell
 from ..spatial.grid import GridPopulation
+from ..spatial.place import PlaceCell
 from .bindings import Bindings
 from .coding import ramp_rate
 
@@ -80,3 +83,30 @@ class Encoder:
             eq = np.exp(np.minimum((period - p["refractory_s"] + half) / p["tau_m_s"], 700.0))
             out[on] = (p["v_threshold"] * eq - p["v_reset"]) / (eq - 1.0) - p["v_rest"]
         return out
+
+
+def place_grid_inputs(circuit: CircuitSpec, bindings: Bindings) -> dict[int, list[str]]:
+    """Each place neuron's index -> the names of the grid neurons (those the bindings drive
+    from a ``grid`` channel) that project onto it."""
+    grid = set(bindings.of_channel("grid"))
+    out: dict[int, list[str]] = {}
+    for syn in circuit.synapses:
+        k = circuit.index(syn.post)
+        if syn.pre in grid and circuit.neurons[k].group == "place":
+            out.setdefault(k, []).append(syn.pre)
+    return out
+
+
+def place_field_centres(circuit: CircuitSpec, bindings: Bindings, encoder: Encoder, radius_m: float,
+                        bin_m: float = 0.01) -> tuple[tuple[int, float, float], ...]:
+    """Where each place neuron's field lies in the rate model: ``(neuron, x, y)`` (m) per
+    place neuron with grid inputs, the peak inside ``radius_m``, on ``bin_m`` bins, of the
+    summed rates of its grid inputs as the encoder codes them (:class:`snn_rat.spatial.place.PlaceCell`)."""
+    cell = {circuit.neurons[int(i)].name: c for i, c in zip(encoder.grid_idx, encoder.grid_cells)}
+    edges = square_edges(radius_m, bin_m)
+    out = []
+    for k, pre in sorted(place_grid_inputs(circuit, bindings).items()):
+        rm = ideal_rate_map(PlaceCell(tuple(cell[g] for g in pre)).drive, edges, mask_radius_m=radius_m)
+        i, j = np.unravel_index(np.nanargmax(rm.rate), rm.rate.shape)
+        out.append((k, float(rm.centres[0][i]), float(rm.centres[1][j])))
+    return tuple(out)

@@ -290,12 +290,39 @@ def plot_memory_map(run: Run, ax=None):
         iy, ix = np.unravel_index(np.argmax(r), r.shape)
         ax.annotate(f"{name}\nw={w_end[j]:.2f}", (cx[ix], cy[iy]), ha="center", va="center", fontsize=7,
                     color="w" if norm(w_end[j]) < 0.6 else "k")
+    centre = _memory_centre(run, plastic, w_end, arena.radius_m)
+    if centre is not None:
+        ax.plot(*centre, marker="X", ms=11, color="tab:red", mec="w", ls="none",
+                label="memory centre: a place avoidance turns away from it")
     sm = plt.cm.ScalarMappable(norm=norm, cmap=cmap)
     ax.figure.colorbar(sm, ax=ax, fraction=0.046, label="learned weight place -> motion (threshold 1)")
     ax.set_title(f"Spatial memory after {learn[0]}: each place field in the colour of its weight onto motion",
                  fontsize=9)
     ax.legend(loc="lower left", fontsize=6.5, framealpha=0.85)
     return ax
+
+
+def _memory_centre(run: Run, plastic: list, w_end, radius_m: float) -> tuple[float, float] | None:
+    """Where the place memory's centre lay after learning, for a run whose place-caused
+    avoidances turn away from it (``behaviour.place_turn = "away_from_memory"``), else
+    ``None``: :func:`snn_rat.control.avoidance.memory_centre` of the learned weights."""
+    if run.config.get("experiment", {}).get("behaviour", {}).get("place_turn") != "away_from_memory":
+        return None
+    from ..control.avoidance import memory_centre
+    from ..core.config import build
+    from ..interface.bindings import Bindings
+    from ..interface.encoder import Encoder, place_field_centres
+    from ..model.circuit import CircuitSpec
+
+    src = str(run.path / "config.json")
+    circuit = build(CircuitSpec, run.config["circuit"], src, "circuit")
+    bindings = build(Bindings, run.config["bindings"], src, "bindings")
+    w_in = np.zeros(len(circuit.neurons))
+    for j, p in enumerate(plastic):
+        if p["post"] == bindings.actuator("avoidance"):
+            w_in[circuit.index(p["pre"])] += w_end[j]
+    return memory_centre(place_field_centres(circuit, bindings, Encoder.from_bindings(circuit, bindings), radius_m),
+                         w_in)
 
 
 def save_loop_figures(run: Run) -> list[Path]:

@@ -28,6 +28,7 @@ from ..analysis.localisation import error_summary, pose_errors
 from ..backends import BACKENDS
 from ..backends.fixed_point import FixedPointFormat
 from ..control.behaviour import BehaviourSpec, check_causes
+from ..interface.encoder import place_grid_inputs
 from ..model.quantize import MAX_BITS, MIN_BITS
 from ..perception.localisation import MODES as LOCALISATION_MODES
 from ..perception.localisation import LocaliserSpec
@@ -177,7 +178,7 @@ def resolve_files(exp: ClosedLoopExperiment, overrides: tuple[str, ...] = ()) ->
                 raise ConfigError("experiment", f"phases.{name}.lesion[{i}]",
                                   f"{item!r} names no plastic synapse of circuit {circuit.name!r} "
                                   f"(plastic: {', '.join(circuit.plastic_labels())})")
-    if exp.behaviour.place_turn == "away_from_memory" and not place_grid_inputs(circuit, bindings.of_channel("grid")):
+    if exp.behaviour.place_turn == "away_from_memory" and not place_grid_inputs(circuit, bindings):
         raise ConfigError("experiment", "behaviour.place_turn",
                           f"'away_from_memory' turns away from the place fields' centres, and circuit "
                           f"{circuit.name!r} has no place neuron with grid inputs")
@@ -257,7 +258,7 @@ def make_loop(exp: ClosedLoopExperiment, seed: int = 0, overrides: tuple[str, ..
     controller.  Returns ``(loop, files)``.  ``nir_path``: where the ``fixed_point``
     backend's NIR file goes (the run folder's ``circuit.nir``)."""
     from ..control.avoidance import AvoidanceController
-    from ..interface.encoder import Encoder
+    from ..interface.encoder import Encoder, place_field_centres
     from ..loop import ClosedLoop
     from ..perception.localisation import ArenaMap, Localiser
     from ..perception.percept import Perception
@@ -289,37 +290,6 @@ def make_loop(exp: ClosedLoopExperiment, seed: int = 0, overrides: tuple[str, ..
         world.close()
         raise
     return loop, f
-
-
-def place_grid_inputs(circuit, grid_neurons) -> dict[int, list[str]]:
-    """Each place neuron's index -> the names of the grid neurons (``grid_neurons``, the
-    neurons the bindings drive from a ``grid`` channel) that project onto it."""
-    grid = set(grid_neurons)
-    out: dict[int, list[str]] = {}
-    for syn in circuit.synapses:
-        k = circuit.index(syn.post)
-        if syn.pre in grid and circuit.neurons[k].group == "place":
-            out.setdefault(k, []).append(syn.pre)
-    return out
-
-
-def place_field_centres(circuit, bindings, encoder, radius_m: float,
-                        bin_m: float = 0.01) -> tuple[tuple[int, float, float], ...]:
-    """Where each place neuron's field lies in the rate model: ``(neuron, x, y)`` (m) per
-    place neuron with grid inputs, the peak inside ``radius_m``, on ``bin_m`` bins, of the
-    summed rates of its grid inputs as the encoder codes them (:class:`snn_rat.spatial.place.PlaceCell`)."""
-    from ..analysis import square_edges
-    from ..analysis.ratemap import ideal_rate_map
-    from ..spatial.place import PlaceCell
-
-    cell = {circuit.neurons[int(i)].name: c for i, c in zip(encoder.grid_idx, encoder.grid_cells)}
-    edges = square_edges(radius_m, bin_m)
-    out = []
-    for k, pre in sorted(place_grid_inputs(circuit, bindings.of_channel("grid")).items()):
-        rm = ideal_rate_map(PlaceCell(tuple(cell[g] for g in pre)).drive, edges, mask_radius_m=radius_m)
-        i, j = np.unravel_index(np.nanargmax(rm.rate), rm.rate.shape)
-        out.append((k, float(rm.centres[0][i]), float(rm.centres[1][j])))
-    return tuple(out)
 
 
 def lesioned(circuit, lesion: tuple[str, ...]) -> list[int]:
