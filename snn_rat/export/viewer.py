@@ -99,11 +99,19 @@ def build(run: Run):
     t_tick = _f32(t_tick)
     labels = plastic_labels(run, phases[0])
     if labels:
-        wp = _time_figure("plastic weights", x_range, 170, "weight (jump / threshold)")
+        many = len(labels) > 4
+        wp = _time_figure("plastic weights", x_range, 250 if many else 170, "weight (jump / threshold)")
         for j, lab in enumerate(labels):
             _, w = run.timeline("plastic_weights", lab)
             wp.line(t_tick, _f32(w), color=Category10_10[j % 10], line_width=2, legend_label=lab)
         wp.legend.location = "top_left"
+        wp.legend.click_policy = "hide"      # a click on a label hides its weight
+        if many:                             # many synapses: two rows above the plot, off the traces
+            wp.legend.ncols = math.ceil(len(labels) / 2)
+            wp.legend.label_text_font_size = "7.5pt"
+            wp.legend.glyph_width = 14
+            wp.legend.spacing = 2
+            wp.add_layout(wp.legend[0], "above")
         plots.append(wp)
 
     imu_t = np.concatenate([run.phase(p)["imu_t"] + offsets[p] for p in phases])
