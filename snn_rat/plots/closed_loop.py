@@ -137,11 +137,13 @@ def _neuron_color(name: str):
 
 
 def plot_weight(run: Run, ax=None):
-    """Every plastic weight over time, bumper contacts and colour avoidances marked."""
+    """Every plastic weight over time, bumper contacts and colour avoidances marked (on the
+    first plastic weight), and place-caused avoidances (on the largest place weight)."""
     ax = ax or plt.subplots(figsize=(11, 3.8))[1]
     offsets = run.phase_offsets()
     labels = [f"{p['pre']}->{p['post']}" for p in run.config.get("circuit", {}).get("plastic", [])]
     styles = ["k", "tab:blue", "tab:green", "tab:purple"] if len(labels) <= 4 else [plt.get_cmap("tab10")(i) for i in range(10)]
+    n_place = 0
     for ph in run.phases:
         d = run.phase(ph)
         offset = offsets[ph]
@@ -154,9 +156,16 @@ def plot_weight(run: Run, ax=None):
         bumps = onsets(d.stream("bumper_contact") > 0)
         ax.plot(t[bumps], np.full(bumps.size, low), "|",
                 color="goldenrod", ms=14, mew=1.5, label="bumper contact" if ph == run.phases[0] else None)
+        place_cols = [j for j, lab in enumerate(labels) if lab.startswith("place")]
         for e in run.events:
-            if e["phase"] == ph and e["cause"] == "color" and w.shape[1]:
+            if e["phase"] != ph or not w.shape[1]:
+                continue
+            if e["cause"] == "color":
                 ax.plot(e["t"] + offset, np.interp(e["t"], d.t, w[:, 0]), "o", color="red", ms=3)
+            elif e["cause"] == "place" and place_cols:
+                n_place += 1
+                ax.plot(e["t"] + offset, np.interp(e["t"], d.t, w[:, place_cols].max(axis=1)), "s",
+                        color="tab:green", mec="k", mew=0.4, ms=3.5)
         ax.axvline(offset, color="0.6", lw=0.8)
         ax.annotate(ph if d.complete else f"{ph} (cut short)", (offset, 0.97), xycoords=ax.get_xaxis_transform(),
                     xytext=(3, 0), textcoords="offset points", fontsize=8, va="top", color="0.3")
@@ -164,7 +173,14 @@ def plot_weight(run: Run, ax=None):
     ax.set_ylabel("plastic weight (jump of v)")
     ax.set_title("Plastic synaptic weights (Oja's rule): one step per exposure", fontsize=9)
     ax.plot([], [], "o", color="red", ms=3, label="avoidance: colour")
-    ax.legend(fontsize=8, loc="center right")
+    if n_place:
+        ax.plot([], [], "s", color="tab:green", mec="k", mew=0.4, ms=3.5, label="avoidance: place")
+    if len(labels) > 4:  # many synapses: the legend beside the axes, off the traces
+        ax.figure.set_size_inches(13.5, ax.figure.get_size_inches()[1])
+        ax.figure.subplots_adjust(right=0.8)
+        ax.legend(fontsize=7.5, loc="center left", bbox_to_anchor=(1.01, 0.5))
+    else:
+        ax.legend(fontsize=8, loc="center right")
     return ax
 
 
