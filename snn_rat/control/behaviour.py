@@ -145,20 +145,14 @@ def step(state: BehaviourState, motion_spikes: float, cause: str, color_bearing:
             sign, angle = (1.0 if away >= 0 else -1.0), abs(away)
             backup = backup and abs(memory_bearing) < math.pi / 2
         turn_s = angle / spec.turn_rate_rad_s
-        if backup and spec.backup_s > 0:
-            state = BehaviourState("backup", spec.backup_s, sign, 0.0, turn_s)
-        elif turn_s < dt_s / 2:
-            state = BehaviourState("escape", spec.escape_s, sign, 0.0)
-        else:
-            state = BehaviourState("turn", turn_s, sign, 0.0, turn_s)
+        state = (BehaviourState("backup", spec.backup_s, sign, 0.0, turn_s) if backup and spec.backup_s > 0
+                 else _turn(turn_s, sign, spec, dt_s))
 
     mode = state.mode
     if mode == "backup":
         v, w = -spec.backup_speed_m_s, 0.0
         left = state.time_left_s - dt_s
-        state = (replace(state, time_left_s=left) if left > 1e-9
-                 else BehaviourState("turn", state.turn_s, state.turn_sign, 0.0, state.turn_s) if state.turn_s >= dt_s / 2
-                 else BehaviourState("escape", spec.escape_s, state.turn_sign, 0.0))
+        state = replace(state, time_left_s=left) if left > 1e-9 else _turn(state.turn_s, state.turn_sign, spec, dt_s)
         return state, v, w, event
     if mode == "turn":
         v, w = 0.0, state.turn_sign * spec.turn_rate_rad_s
@@ -184,6 +178,14 @@ def step(state: BehaviourState, motion_spikes: float, cause: str, color_bearing:
     omega = state.omega * a + spec.turn_std_rad_s * math.sqrt(1 - a * a) * float(rng.standard_normal())
     v, w = _explore(omega, nearest, side, spec, cruise_m_s)
     return BehaviourState("explore", 0.0, state.turn_sign, omega), v, w, event
+
+
+def _turn(turn_s: float, sign: float, spec: BehaviourSpec, dt_s: float) -> BehaviourState:
+    """The turn of ``turn_s`` seconds towards ``sign``, or, shorter than half a tick, none:
+    the escape at once."""
+    if turn_s < dt_s / 2:
+        return BehaviourState("escape", spec.escape_s, sign, 0.0)
+    return BehaviourState("turn", turn_s, sign, 0.0, turn_s)
 
 
 def _explore(omega: float, nearest: float, side: float, spec: BehaviourSpec,

@@ -306,7 +306,7 @@ def plot_memory_map(run: Run, ax=None):
         iy, ix = np.unravel_index(np.argmax(r), r.shape)
         ax.annotate(f"{name}\nw={w_end[j]:.2f}", (cx[ix], cy[iy]), ha="center", va="center", fontsize=7,
                     color="w" if norm(w_end[j]) < 0.6 else "k")
-    centre = _memory_centre(run, plastic, w_end, arena.radius_m)
+    centre = _memory_centre(run, w_end, arena.radius_m)
     if centre is not None:
         ax.plot(*centre, marker="X", ms=11, color="tab:red", mec="w", ls="none",
                 label="memory centre: a place avoidance turns away from it")
@@ -318,13 +318,14 @@ def plot_memory_map(run: Run, ax=None):
     return ax
 
 
-def _memory_centre(run: Run, plastic: list, w_end, radius_m: float) -> tuple[float, float] | None:
+def _memory_centre(run: Run, w_end, radius_m: float) -> tuple[float, float] | None:
     """Where the place memory's centre lay after learning, for a run whose place-caused
     avoidances turn away from it (``behaviour.place_turn = "away_from_memory"``), else
     ``None``: :func:`snn_rat.control.avoidance.memory_centre` of the learned weights."""
     if run.config.get("experiment", {}).get("behaviour", {}).get("place_turn") != "away_from_memory":
         return None
-    from ..control.avoidance import memory_centre
+    from ..control.avoidance import AvoidanceController, memory_centre
+    from ..control.behaviour import BehaviourSpec
     from ..core.config import build
     from ..interface.bindings import Bindings
     from ..interface.encoder import Encoder, place_field_centres
@@ -333,12 +334,10 @@ def _memory_centre(run: Run, plastic: list, w_end, radius_m: float) -> tuple[flo
     src = str(run.path / "config.json")
     circuit = build(CircuitSpec, run.config["circuit"], src, "circuit")
     bindings = build(Bindings, run.config["bindings"], src, "bindings")
-    w_in = np.zeros(len(circuit.neurons))
-    for j, p in enumerate(plastic):
-        if p["post"] == bindings.actuator("avoidance"):
-            w_in[circuit.index(p["pre"])] += w_end[j]
+    ctl = AvoidanceController.for_circuit(circuit, bindings.actuator("avoidance"), {}, spec=BehaviourSpec(),
+                                          cruise_m_s=0.0, wheel_separation_m=0.0)
     return memory_centre(place_field_centres(circuit, bindings, Encoder.from_bindings(circuit, bindings), radius_m),
-                         w_in)
+                         ctl.weights_in(np.asarray(w_end, dtype=float)))
 
 
 def save_loop_figures(run: Run) -> list[Path]:
