@@ -1,56 +1,55 @@
 """No result changes by accident: every case recorded in ``tests/reference/reference.json``
-(see ``make_reference.py`` for how and from what) runs again and every summary value,
-event and saved array comes out bit for bit the same."""
+(see ``make_reference.py`` for how and from what) runs again and comes out the same:
+every discrete value (spike trains, events, counts, flags, the summary's integers and
+strings) exactly on any machine; every float bit for bit on the platform that recorded
+the references and within the tolerances of ``reference_compare.py`` on any other."""
 
 import json
-import math
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 HERE = Path(__file__).parent / "reference"
 sys.path.insert(0, str(HERE))
-from make_reference import CASES, run_case  # noqa: E402
+from make_reference import CASES, KEEP_ARRAYS, arrays_file, folder_arrays, load_arrays, platform, run_case  # noqa: E402
+from reference_compare import compare_run  # noqa: E402
 
-REFERENCE = json.loads((HERE / "reference.json").read_text())["cases"]
-RUN = [(n, s) for n, s in CASES if s == 0]  # seed 0 of every case; reference.json holds seed 3 too
-
-
-def flatten(d, prefix=""):
-    out = {}
-    for k, v in d.items():
-        key = f"{prefix}{k}"
-        if isinstance(v, dict) and v:
-            out.update(flatten(v, key + "."))
-        else:
-            out[key] = v
-    return out
+RECORDED = json.loads((HERE / "reference.json").read_text())
+REFERENCE = RECORDED["cases"]
+RUN = [(n, s) for n, s in CASES if s in KEEP_ARRAYS]  # seed 0 of every case; reference.json holds seed 3 too
 
 
-def same(a, b) -> bool:
-    """Equal, with NaN equal to NaN (JSON keeps NaN as written)."""
-    if isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b):
-        return True
-    if isinstance(a, list) and isinstance(b, list):
-        return len(a) == len(b) and all(same(x, y) for x, y in zip(a, b))
-    if isinstance(a, dict) and isinstance(b, dict):
-        return a.keys() == b.keys() and all(same(a[k], b[k]) for k in a)
-    return a == b
+@pytest.fixture(scope="module")
+def bitwise() -> bool:
+    """Floats bit for bit only where the references were recorded (same fingerprint)."""
+    return platform() == RECORDED["platform"]
 
 
 @pytest.mark.parametrize("name,seed", RUN, ids=[f"{n}-{s}" for n, s in RUN])
-def test_the_recorded_run_comes_out_bit_for_bit_the_same(tmp_path, name, seed):
+def test_the_recorded_run_comes_out_the_same(tmp_path, name, seed, bitwise):
     import snn_rat
 
-    ref = REFERENCE[f"{name}/{seed}"]
     got = run_case(name, seed, tmp_path)
-    assert set(got["arrays"]) == set(ref["arrays"])
-    for key, want in ref["arrays"].items():
-        assert got["arrays"][key] == want, key
-    a, b = flatten(ref["summary"]), flatten(got["summary"])
-    assert set(a) == set(b), sorted(set(a) ^ set(b))
-    for key, want in a.items():
-        assert same(b[key], want), f"summary {key}: {b[key]!r} != {want!r}"
-    assert got["events"] == ref["events"]
+    ref_arrays = load_arrays(arrays_file(name, seed))
+    problems = compare_run(REFERENCE[f"{name}/{seed}"], ref_arrays, got, folder_arrays(tmp_path / f"{name}-{seed}"),
+                           bitwise)
+    mode = "bit for bit" if bitwise else "within tolerance (recorded on another platform)"
+    assert not problems, f"{name} seed {seed}, floats compared {mode}:\n" + "\n".join(problems[:12])
     assert snn_rat.load_run(tmp_path / f"{name}-{seed}").complete
+
+
+def test_every_recorded_array_is_kept_and_matches_its_digest():
+    """The arrays kept beside reference.json are the ones its digests describe."""
+    from make_reference import array_digest
+
+    for name, seed in CASES:
+        if seed not in KEEP_ARRAYS:
+            assert not arrays_file(name, seed).exists(), (name, seed)
+            continue
+        case = REFERENCE[f"{name}/{seed}"]
+        kept = load_arrays(arrays_file(name, seed))
+        assert set(kept) == set(case["arrays"]), (name, seed)
+        for key, a in kept.items():
+            assert array_digest(np.asarray(a)) == case["arrays"][key], (name, seed, key)

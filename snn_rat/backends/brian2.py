@@ -82,6 +82,26 @@ def _codegen(target: str, own_interrupts: bool = False):
         b2.prefs.codegen.target, b2.prefs.core.stop_on_keyboard_interrupt = old
 
 
+def build_fingerprint() -> dict:
+    """What decides the bits of Brian2's generated code on this machine: its version, the
+    Cython version, and the C++ compiler and flags from its preferences
+    (``codegen.cpp.extra_compile_args_gcc``: ``-march=native -ffast-math`` by default, so
+    the code is built for this CPU; set by a ``brian_preferences`` file in the working
+    directory or ``~/.brian/user_preferences``).  Brian2 keys its cache of compiled modules
+    by the code, not by the flags: code built with other flags needs a cache of its own
+    (``codegen.runtime.cython.cache_dir``)."""
+    import os
+
+    try:
+        import Cython
+        cython = Cython.__version__
+    except ImportError:
+        cython = None
+    return {"brian2": b2.__version__, "cython": cython,
+            "extra_compile_args_gcc": list(b2.prefs["codegen.cpp.extra_compile_args_gcc"]),
+            "CC": os.environ.get("CC"), "CXX": os.environ.get("CXX")}
+
+
 class Brian2Backend:
     """Owns the Brian2 network of a :class:`~snn_rat.model.circuit.CircuitSpec` (the
     :class:`~snn_rat.backends.Backend` protocol).

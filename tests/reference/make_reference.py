@@ -1,11 +1,17 @@
-"""Digests of every value a run saves, for the experiments whose results must not change
-by accident.
+"""The recorded results of the experiments whose results must not change by accident.
 
-``python tests/reference/make_reference.py OUT.json [COMMIT]`` runs each case below through
-the public API (``snn_rat.run_experiment``, the same call on every version of the package)
-and writes, per case, the summary and events with the wall-clock fields left out and, for
-every array of every ``.npz`` file, its dtype, shape and SHA-256.
-``tests/test_reference.py`` runs the same cases on the current code and compares.
+``python tests/reference/make_reference.py [OUT.json] [COMMIT]`` runs each case below
+through the public API (``snn_rat.run_experiment``, the same call on every version of the
+package) and writes ``reference.json`` (default: beside this file) with, per case, the
+summary and events with the wall-clock fields left out and, for every array of every
+``.npz`` file, its dtype, shape and SHA-256; the arrays of seed 0 (the seed the test
+runs) go, compressed, to ``arrays/<case>-0.npz`` beside it (about 6 MB in all), and the platform they were computed on
+(:func:`platform`: CPU, numpy and its SIMD dispatch, BLAS and its core type, Brian2's
+build flags) to the file's ``platform``.  ``python tests/reference/make_reference.py
+--platform`` prints how this machine differs from the recorded one.
+``tests/test_reference.py`` runs the same cases on the current code and compares them
+(:mod:`reference_compare`): discrete values exactly everywhere, floats bit for bit on the
+recording platform and within stated tolerances elsewhere.
 
 History of ``reference.json``: first made from 2886f07, against which the layered redesign
 was shown to change no result.  Re-made when the spatial code changed on purpose (the
@@ -21,14 +27,16 @@ re-made; only keys were added.  Re-made when a phase's end weights became the we
 after its last tick (what the next phase is handed) instead of the last tick's record,
 one tick earlier: ``weight_end`` and ``plastic_weights_end`` of associative_learning and
 quantisation seed 3, which fire the motion neuron in training's last tick, changed
-(0.8564 -> 0.8694); nothing else did.
+(0.8564 -> 0.8694); nothing else did.  Re-made with the arrays and the platform when the
+small products of the loop stopped going through BLAS (:mod:`snn_rat.core.linalg`); what
+moved is listed in that commit's message.
 """
 
 from __future__ import annotations
 
+import argparse
 import hashlib
 import json
-import sys
 import tempfile
 from pathlib import Path
 
@@ -47,6 +55,8 @@ SHORT = {
     "grid_cell_fields": ["walk.duration_s=120"],
 }
 SEEDS = (0, 3)
+# the seeds whose arrays are kept (the test runs seed 0); the others keep their digests
+KEEP_ARRAYS = (0,)
 # the world demo ran through the command line (`snn-rat world --out DIR --seed N`) at 2886f07
 CASES = [(name, seed) for name in (*SHORT, "world_demo") for seed in SEEDS]
 # measured on the wall clock, so never the same twice
@@ -72,13 +82,7 @@ def digest_folder(folder: Path) -> dict:
     summary = json.loads((folder / "summary.json").read_text())
     events_path = folder / "events.json"
     events = json.loads(events_path.read_text()) if events_path.exists() else []
-    arrays = {}
-    for npz in sorted(folder.glob("*.npz")):
-        with np.load(npz, allow_pickle=False) as data:
-            for key in sorted(data.files):
-                if key.startswith("timing_") or key in WALL_CLOCK:
-                    continue
-                arrays[f"{npz.stem}/{key}"] = array_digest(data[key])
+    arrays = {key: array_digest(a) for key, a in folder_arrays(folder).items()}
     return {"summary": strip_wall_clock(summary), "events": events, "arrays": arrays}
 
 
@@ -95,14 +99,91 @@ def run_case(name: str, seed: int, root: Path) -> dict:
     return digest_folder(out)
 
 
-def main(path: str, commit: str = "working tree") -> None:
-    result = {"made_from": commit, "cases": {}}
+HERE = Path(__file__).resolve().parent
+
+
+def platform() -> dict:
+    """The platform a float result depends on (:func:`snn_rat.core.machine.fingerprint`),
+    with Brian2's build (version and compile flags) and the versions of the packages
+    whose compiled code computes the world and the camera."""
+    import cv2
+    import pybullet
+
+    from snn_rat.backends.brian2 import build_fingerprint
+    from snn_rat.core.machine import fingerprint
+
+    out = fingerprint()
+    out["brian2_build"] = build_fingerprint()
+    out["packages"] = {"pybullet": getattr(pybullet, "__version__", None) or _dist_version("pybullet"),
+                       "opencv": cv2.__version__, "scipy": _dist_version("scipy")}
+    return out
+
+
+def _dist_version(name: str):
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version(name)
+    except PackageNotFoundError:
+        return None
+
+
+def folder_arrays(folder: Path) -> dict[str, np.ndarray]:
+    """Every array of a run folder's ``.npz`` files as ``{"<file>/<key>": array}``, the
+    wall-clock ones left out (the keys of :func:`digest_folder`)."""
+    out = {}
+    for npz in sorted(Path(folder).glob("*.npz")):
+        with np.load(npz, allow_pickle=False) as data:
+            for key in sorted(data.files):
+                if key.startswith("timing_") or key in WALL_CLOCK:
+                    continue
+                out[f"{npz.stem}/{key}"] = data[key]
+    return out
+
+
+def arrays_file(name: str, seed: int, root: Path = HERE) -> Path:
+    return Path(root) / "arrays" / f"{name}-{seed}.npz"
+
+
+def save_arrays(path: Path, arrays: dict[str, np.ndarray]) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    # "/" is kept in the member names; np.load gives the same keys back
+    np.savez_compressed(path, **arrays)
+
+
+def load_arrays(path: Path) -> dict[str, np.ndarray]:
+    with np.load(path, allow_pickle=False) as data:
+        return {k: data[k] for k in data.files}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="make_reference.py", description=__doc__.split("\n\n")[0])
+    ap.add_argument("out", nargs="?", default=str(HERE / "reference.json"))
+    ap.add_argument("commit", nargs="?", default="working tree")
+    ap.add_argument("--platform", action="store_true",
+                    help="print how this machine's platform differs from the recorded one")
+    args = ap.parse_args(argv)
+    out = Path(args.out)
+    if args.platform:
+        from snn_rat.core.machine import differences
+
+        here = platform()
+        recorded = json.loads(out.read_text()).get("platform", {}) if out.exists() else {}
+        diff = differences(recorded, here)
+        print(f"{out}: recorded on this platform: floats are compared bit for bit" if not diff else
+              f"{out}: recorded on another platform: floats are compared within tolerance; differences:\n  "
+              + "\n  ".join(diff))
+        return 0
+    result = {"made_from": args.commit, "platform": platform(), "cases": {}}
     with tempfile.TemporaryDirectory() as tmp:
         for name, seed in CASES:
             result["cases"][f"{name}/{seed}"] = run_case(name, seed, Path(tmp))
+            if seed in KEEP_ARRAYS:
+                save_arrays(arrays_file(name, seed, out.parent), folder_arrays(Path(tmp) / f"{name}-{seed}"))
             print(f"{name} seed {seed}: done", flush=True)
-    Path(path).write_text(json.dumps(result, indent=1, sort_keys=True) + "\n")
+    out.write_text(json.dumps(result, indent=1, sort_keys=True) + "\n")
+    return 0
 
 
 if __name__ == "__main__":
-    main(*sys.argv[1:3])
+    raise SystemExit(main())
