@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..core.linalg import matmul
 from ..spatial.place import observe_landmarks
 from . import behaviour as bh
 
@@ -50,7 +51,7 @@ def memory_centre(place_centres, w_in) -> tuple[float, float] | None:
     w = np.array([max(float(w_in[i]), 0.0) for i, _, _ in place_centres])
     if not len(w) or w.sum() <= 0:
         return None
-    cx, cy = w @ np.array([(x, y) for _, x, y in place_centres]) / w.sum()
+    cx, cy = matmul(w, np.array([(x, y) for _, x, y in place_centres])) / w.sum()
     return float(cx), float(cy)
 
 

@@ -63,6 +63,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..core.linalg import dot, matmul
 from ..worlds.observation import Pose
 
 MODES = ("landmarks", "odometry")
@@ -172,8 +173,8 @@ def fit_wall(angles: np.ndarray, ranges: np.ndarray, radius_m: float, inlier_m: 
             return None
         ux, uy = dx / dist, dy / dist
         wx, wy = w * ux, w * uy
-        a11, a12, a22 = float(wx @ ux), float(wx @ uy), float(wy @ uy)
-        b1, b2 = float(wx @ res), float(wy @ res)
+        a11, a12, a22 = dot(wx, ux), dot(wx, uy), dot(wy, uy)
+        b1, b2 = dot(wx, res), dot(wy, res)
         det = a11 * a22 - a12 * a12
         if det <= 1e-12:
             return None
@@ -189,9 +190,9 @@ def fit_wall(angles: np.ndarray, ranges: np.ndarray, radius_m: float, inlier_m: 
     if n < min_points:
         return None
     rk = res[keep]
-    rms = math.sqrt(float(rk @ rk) / n)
+    rms = math.sqrt(dot(rk, rk) / n)
     ux, uy = dx[keep] / dist[keep], dy[keep] / dist[keep]
-    a11, a12, a22 = float(ux @ ux), float(ux @ uy), float(uy @ uy)
+    a11, a12, a22 = dot(ux, ux), dot(ux, uy), dot(uy, uy)
     det = a11 * a22 - a12 * a12
     var = max(rms, 1e-3) ** 2
     cov = np.array([[a22, -a12], [-a12, a11]]) * (var / det) + np.eye(2) * floor_m ** 2
@@ -298,21 +299,21 @@ class Localiser:
         f = sp.rough_factor if rough else 1.0
         st = f * (sp.odom_sigma_m + sp.odom_sigma_per_m * math.hypot(dx, dy))
         sy = f * (sp.odom_sigma_yaw_rad + sp.odom_sigma_yaw_per_rad * abs(dpsi))
-        self.P = F @ self.P @ F.T + np.diag([st * st, st * st, sy * sy])
+        self.P = matmul(matmul(F, self.P), F.T) + np.diag([st * st, st * st, sy * sy])
 
     def _expected_centre(self) -> np.ndarray:
-        return _rot(-self.s[2]) @ (np.asarray(self.map.centre) - self.s[:2])
+        return matmul(_rot(-self.s[2]), np.asarray(self.map.centre) - self.s[:2])
 
     def _kalman(self, nu: np.ndarray, H: np.ndarray, Rm: np.ndarray) -> None:
-        PH = self.P @ H.T
-        S = H @ PH + Rm
+        PH = matmul(self.P, H.T)
+        S = matmul(H, PH) + Rm
         if S.shape == (1, 1):
             K = PH / S[0, 0]
         else:  # 2 x 2 in closed form
             det = S[0, 0] * S[1, 1] - S[0, 1] * S[1, 0]
-            K = PH @ (np.array([[S[1, 1], -S[0, 1]], [-S[1, 0], S[0, 0]]]) / det)
-        self.s = self.s + K @ nu
-        self.P = self.P - K @ PH.T
+            K = matmul(PH, np.array([[S[1, 1], -S[0, 1]], [-S[1, 0], S[0, 0]]]) / det)
+        self.s = self.s + matmul(K, nu)
+        self.P = self.P - matmul(K, PH.T)
         self.P = 0.5 * (self.P + self.P.T)
 
     def _update_wall(self, fix: WallFix) -> None:
@@ -333,18 +334,18 @@ class Localiser:
         g = np.asarray(self.map.centre) - self.s[:2]
         H = np.zeros((2, 3))
         H[:, :2] = -np.array([[c, s_], [-s_, c]])
-        H[:, 2] = np.array([[-s_, c], [-c, -s_]]) @ g
+        H[:, 2] = matmul(np.array([[-s_, c], [-c, -s_]]), g)
         self._kalman(fix.centre - zhat, H, fix.cov / max(lp, sp.lp_min))
         self.n_wall += 1
 
     def _camera(self, s: np.ndarray) -> np.ndarray:
-        return s[:2] + _rot(s[2]) @ self.o_cam
+        return s[:2] + matmul(_rot(s[2]), self.o_cam)
 
     def _update_edge(self, bearing: float, end: np.ndarray) -> None:
         sp = self.spec
         k = self._camera(self.s)
         D = end - k
-        q = float(D @ D)
+        q = dot(D, D)
         pred = math.atan2(D[1], D[0]) - self.s[2]
         nu = float(_wrap(bearing - pred))
         lp = landmark_weight(0.0, bearing - pred, sp.sigma_d_m, self.sigma_theta)
@@ -352,7 +353,7 @@ class Localiser:
         dk = np.array([-math.sin(psi) * self.o_cam[0] - math.cos(psi) * self.o_cam[1],
                        math.cos(psi) * self.o_cam[0] - math.sin(psi) * self.o_cam[1]])
         g = np.array([D[1] / q, -D[0] / q])  # d atan2(e - k) / d k
-        H = np.array([[g[0], g[1], g @ dk - 1.0]])
+        H = np.array([[g[0], g[1], dot(g, dk) - 1.0]])
         self._kalman(np.array([nu]), H, np.array([[self.edge_var / max(lp, sp.lp_min)]]))
         self.n_edge += 1
 

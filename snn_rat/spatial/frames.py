@@ -17,6 +17,7 @@ import math
 
 import numpy as np
 
+from ..core.linalg import matmul
 from .grid import GridCell, grid_rate
 
 
@@ -28,12 +29,12 @@ def rotation(phi: float) -> np.ndarray:
 
 def to_global(p_local, phi: float, offset) -> np.ndarray:
     """Eq. 4: positions in ``C2`` (shape ``(..., 2)``, m) to ``C1``: ``R_12 p + w``."""
-    return np.asarray(p_local, dtype=float) @ rotation(phi).T + np.asarray(offset, dtype=float)
+    return matmul(np.asarray(p_local, dtype=float), rotation(phi).T) + np.asarray(offset, dtype=float)
 
 
 def to_local(p_global, phi: float, offset) -> np.ndarray:
     """Inverse of eq. 4: positions in ``C1`` to ``C2``: ``R_12^T (p - w)``."""
-    return (np.asarray(p_global, dtype=float) - np.asarray(offset, dtype=float)) @ rotation(phi)
+    return matmul(np.asarray(p_global, dtype=float) - np.asarray(offset, dtype=float), rotation(phi))
 
 
 def remapped_rate(p_global, cell: GridCell, phi: float, offset) -> np.ndarray:

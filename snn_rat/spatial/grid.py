@@ -47,6 +47,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..core.linalg import inv2, matmul, solve2
+
 SQRT3 = math.sqrt(3.0)
 U_CENTRE = 1.0 / SQRT3  # distance from a triangle centre to its vertices, in spacings
 
@@ -130,12 +132,12 @@ def to_grid_frame(p, cell: GridCell) -> np.ndarray:
 
 def firing_centres(cell: GridCell, radius: float, centre=(0.0, 0.0)) -> np.ndarray:
     """All firing centres within ``radius`` metres of ``centre``, shape ``(n, 2)``."""
-    a = np.linalg.inv(basis(cell.s, cell.theta).T)  # columns: lattice vectors (m)
+    a = inv2(basis(cell.s, cell.theta).T)  # columns: lattice vectors (m)
     n_max = int(math.ceil(radius / cell.spacing_m)) + 2
     c0 = to_grid_frame(np.asarray(centre, dtype=float), cell)
     i, j = np.meshgrid(np.arange(-n_max, n_max + 1), np.arange(-n_max, n_max + 1), indexing="ij")
     n = np.stack([i.ravel() + math.floor(c0[0]), j.ravel() + math.floor(c0[1])], axis=1)
-    pts = (n + np.asarray(cell.phase)) @ a.T
+    pts = matmul(n + np.asarray(cell.phase), a.T)
     keep = np.linalg.norm(pts - np.asarray(centre), axis=1) <= radius
     return pts[keep]
 
@@ -198,7 +200,7 @@ def phase_for_centre(s: float, theta: float, centre) -> tuple[float, float]:
 def phase_shift_vector(cell: GridCell, dphase) -> np.ndarray:
     """How far (m) the firing map moves when the phases grow by ``dphase`` cycles:
     ``(M^T)^-1 dphase``."""
-    return np.linalg.solve(basis(cell.s, cell.theta).T, np.asarray(dphase, dtype=float))
+    return solve2(basis(cell.s, cell.theta).T, dphase)
 
 
 class GridPopulation:
