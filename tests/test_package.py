@@ -49,6 +49,7 @@ HOMES = {
     "mcap_ros2": ("export/mcap.py",),
     "bokeh": ("export/viewer.py",),
     "tqdm": ("progress.py",),
+    "threadpoolctl": ("core/machine.py",),
 }
 
 

@@ -12,8 +12,8 @@ change that order, so the results are the same bits on every x86-64 CPU and BLAS
 numpy version (checked with ``OPENBLAS_CORETYPE`` Haswell and SkylakeX, and with
 ``NPY_DISABLE_CPU_FEATURES`` turning off numpy's AVX-512 and AVX2 loops).
 
-They are meant for the small products of the closed loop (2x2 and 3x3 filters, a few
-hundred LiDAR rays); for large matrices BLAS is faster and these are not.
+They are meant for the small products of the closed loop (2x2 and 3x3 filters, sums over a few
+hundred points); for large matrices BLAS is faster and these are not.
 """
 
 from __future__ import annotations

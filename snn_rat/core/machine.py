@@ -65,9 +65,8 @@ def cpu_model() -> str:
 
 def fingerprint() -> dict:
     """The platform a float result depends on: machine, CPU, Python, numpy and its SIMD
-    dispatch, the BLAS and its core type, and the environment variables that change them."""
-    import scipy.linalg  # noqa: F401  (loads scipy's BLAS, so that it is listed too)
-
+    dispatch, every BLAS loaded so far (:func:`blas`: import scipy or OpenCV first to have
+    theirs listed) with its core type, and the environment variables that change them."""
     return {
         "machine": platform.machine(),
         "system": platform.system(),

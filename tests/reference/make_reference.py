@@ -108,6 +108,7 @@ def platform() -> dict:
     whose compiled code computes the world and the camera."""
     import cv2
     import pybullet
+    import scipy.linalg  # noqa: F401  (loads scipy's BLAS, so that the fingerprint lists it)
 
     from snn_rat.backends.brian2 import build_fingerprint
     from snn_rat.core.machine import fingerprint

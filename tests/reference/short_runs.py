@@ -1,0 +1,143 @@
+"""Every experiment's short run on this working tree beside another revision: what moved.
+
+``python tests/reference/short_runs.py [--against REV] [--seeds 0,3] [--only NAME,...]``
+
+Runs each experiment file of ``experiments/`` shortened (a closed-loop experiment's first
+phase 60 s and every other phase 30 s, ``grid_cell_fields``' walk 120 s, the world demo as
+it is) on the working tree and on ``REV`` (default ``HEAD``, checked out in a temporary
+git worktree), each in a fresh interpreter, and compares them with the reference test's
+rules (:mod:`reference_compare`): it prints, per experiment and seed, whether every
+discrete value is the same, and every float value that moved with its largest absolute
+difference (summary and event values included).  Exits 1 when a discrete value moved.
+A refactor must print no moved value; a change that moves last bits on purpose lists
+here what its re-recording commit must name.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent.parent
+sys.path.insert(0, str(HERE))
+
+from reference_compare import compare_run, is_discrete  # noqa: E402
+
+WORKER = r"""
+import json, sys
+from pathlib import Path
+sys.path.insert(0, {here!r})
+import numpy as np
+from make_reference import digest_folder, folder_arrays
+import snn_rat
+from snn_rat.cli import main
+path, out, seed, overrides = Path(sys.argv[1]), Path(sys.argv[2]), int(sys.argv[3]), json.loads(sys.argv[4])
+if path.stem == "world_demo":
+    assert main(["world", "--out", str(out / "run"), "--seed", str(seed)]) == 0
+else:
+    snn_rat.run_experiment(str(path), out=out / "run", seed=seed, overrides=overrides, figures=False)
+np.savez_compressed(out / "arrays.npz", **folder_arrays(out / "run"))
+(out / "digest.json").write_text(json.dumps(digest_folder(out / "run")))
+"""
+
+
+def short_overrides(path: Path) -> list[str]:
+    cfg = tomllib.loads(path.read_text())
+    if cfg.get("kind") == "grid_cell_fields":
+        return ["walk.duration_s=120"]
+    phases = list(cfg.get("phases", {}))
+    return [f"phases.{p}.duration_s={60 if k == 0 else 30}" for k, p in enumerate(phases)] + ["record_sensors=false"]
+
+
+def run_tree(tree: Path, name: str, seed: int, tmp: Path) -> tuple[dict, dict]:
+    path = tree / "experiments" / f"{name}.toml"
+    out = tmp / f"{tree.name}-{name}-{seed}"
+    out.mkdir(parents=True)
+    env = dict(os.environ, PYTHONPATH=str(tree))
+    subprocess.run([sys.executable, "-c", WORKER.format(here=str(HERE)), str(path), str(out), str(seed),
+                    json.dumps(short_overrides(path))], env=env, check=True, cwd=tmp,
+                   stdout=subprocess.DEVNULL)
+    with np.load(out / "arrays.npz", allow_pickle=False) as data:
+        arrays = {k: data[k] for k in data.files}
+    return json.loads((out / "digest.json").read_text()), arrays
+
+
+def _floats(obj, path=""):
+    if isinstance(obj, dict):
+        for k, v in obj.items():
+            yield from _floats(v, f"{path}.{k}" if path else k)
+    elif isinstance(obj, list):
+        for k, v in enumerate(obj):
+            yield from _floats(v, f"{path}[{k}]")
+    elif isinstance(obj, float):
+        yield path, obj
+
+
+def moved(a: tuple[dict, dict], b: tuple[dict, dict]) -> tuple[list[str], list[str]]:
+    """(discrete differences, float values that moved with their largest difference)."""
+    (ad, aa), (bd, ba) = a, b
+    problems = compare_run(ad, aa, bd, ba, bitwise=False)
+    discrete = [p for p in problems if "tolerance" not in p]
+    floats = []
+    for key in sorted(set(aa) & set(ba)):
+        x, y = aa[key], ba[key]
+        if is_discrete(key, x) or x.shape != y.shape or x.tobytes() == y.tobytes():
+            continue
+        with np.errstate(invalid="ignore"):
+            d = np.abs(x.astype(float) - y.astype(float))
+        floats.append(f"{key} {np.nanmax(d):.2g}")
+    for part in ("summary", "events"):
+        fa, fb = dict(_floats(ad[part])), dict(_floats(bd[part]))
+        for k, v in fa.items():
+            w = fb.get(k)
+            if isinstance(w, float) and w != v and not (v != v and w != w):
+                floats.append(f"{part}.{k} {abs(w - v):.2g}")
+    floats += [p for p in problems if "tolerance" in p]
+    return discrete, floats
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--against", default="HEAD", help="the revision to compare with (default HEAD)")
+    ap.add_argument("--seeds", default="0", help="comma-separated seeds (default 0)")
+    ap.add_argument("--only", default="", help="comma-separated experiment names (default: every file)")
+    args = ap.parse_args(argv)
+    names = [p.stem for p in sorted((ROOT / "experiments").glob("*.toml"))]
+    if args.only:
+        unknown = sorted(set(args.only.split(",")) - set(names))
+        if unknown:
+            ap.error(f"no experiments/{unknown[0]}.toml")
+        names = [n for n in names if n in args.only.split(",")]
+    seeds = [int(s) for s in args.seeds.split(",")]
+    bad = 0
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        other = tmp / "against"
+        subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(other), args.against],
+                       check=True, capture_output=True)
+        try:
+            for name in names:
+                for seed in seeds:
+                    disc, floats = moved(run_tree(other, name, seed, tmp), run_tree(ROOT, name, seed, tmp))
+                    bad += bool(disc)
+                    print(f"{name} seed {seed}: discrete values {'the same' if not disc else 'MOVED'}; "
+                          f"{len(floats)} float values moved", flush=True)
+                    for line in disc + floats:
+                        print(f"    {line}", flush=True)
+        finally:
+            subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(other)], check=False,
+                           capture_output=True)
+    return 1 if bad else 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
