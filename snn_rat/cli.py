@@ -38,6 +38,7 @@ def cmd_plot(args) -> int:
 
 
 def cmd_export_nir(args) -> int:
+    from .export.common import check_output, partial_note, require_whole
     from .export.nir import decode_metadata, run_snapshot, to_nir, write
     from .model.circuit import load_circuit
     from .model.quantize import MAX_BITS, MIN_BITS
@@ -47,15 +48,19 @@ def cmd_export_nir(args) -> int:
         args.layout = "single" if args.inputs == "spikes" else "populations"
     if args.weight_bits is not None and not MIN_BITS <= args.weight_bits <= MAX_BITS:
         raise ValueError(f"--weight-bits must be from {MIN_BITS} to {MAX_BITS} (got {args.weight_bits})")
-    if args.run:
-        spec, weights, source = run_snapshot(load_run(args.run), args.at)
+    if args.partial and not args.run:
+        raise ValueError("--partial goes with --run (a run folder that is not whole)")
+    run = load_run(args.run) if args.run else None  # reads the small files only; the arrays on demand
+    out = check_output(args.output, args.force, run.path if run else None)
+    if run is not None:
+        require_whole(run, args.partial, need_phases=False)
+        spec, weights, source = run_snapshot(run, args.at)
+        note = partial_note(run, [p for p in run.phases if "tick_t" in run.phase(p) and len(run.phase(p).t)])
+        if note:
+            source = {**source, "partial": note}
     else:
         spec = load_circuit(args.circuit, tuple(args.set or ()))
         weights, source = None, {"circuit": args.circuit}
-    out = Path(args.output)
-    if out.exists() and not args.force:
-        print(f"snn-rat export: {out} exists; use --force to replace it", file=sys.stderr)
-        return 2
     graph = to_nir(spec, weights, inputs=args.inputs, layout=args.layout, weight_bits=args.weight_bits, source=source)
     write(out, graph)
     meta = decode_metadata(graph.metadata)
@@ -77,25 +82,35 @@ def cmd_export_run(args) -> int:
     from .export.common import check_output
     from .results.store import load_run
 
-    check_output(args.output, args.force)  # before reading anything
-    run = load_run(args.run)
+    run = load_run(args.run)  # reads the small files only; the arrays on demand
+    check_output(args.output, args.force, run.path)
     if args.format == "nwb":
         from .export.nwb import write
 
-        out = write(run, args.output, force=args.force)
+        out = write(run, args.output, force=args.force, partial=args.partial)
         print(f"wrote {out}: {len(run.phases)} phases as epochs, {len(run.phase(run.phases[0]).names)} units "
               f"(open with pynwb, NWB Widgets or Neurosift)")
     else:
         from .export.mcap import SENSOR_TOPICS, write
 
-        counts = write(run, args.output, force=args.force)
+        counts = write(run, args.output, force=args.force, partial=args.partial)
         print(f"wrote {args.output}: {sum(counts.values())} messages (open in Foxglove, or ros2 bag play)")
         for topic, n in counts.items():
             print(f"  {topic}: {n}")
         missing = [t for t in SENSOR_TOPICS if t not in counts]
         if missing:
             print(f"  left out {', '.join(missing)}: the run kept no raw sensors (record_sensors = false)")
+    _say_partial(run)
     return 0
+
+
+def _say_partial(run) -> None:
+    """For a ``--partial`` export, what it holds and what the run lacks (on stderr)."""
+    from .export.common import partial_note
+
+    note = partial_note(run, [p for p in run.phases if len(run.phase(p).t)])
+    if note:
+        print(f"snn-rat: {note}", file=sys.stderr)
 
 
 def cmd_view(args) -> int:
@@ -104,11 +119,11 @@ def cmd_view(args) -> int:
     from .export.viewer import write
     from .results.store import load_run
 
-    if args.output is not None:
-        check_output(args.output, args.force)
-    run = load_run(args.run)
-    out = write(run, args.output, force=args.force)
+    run = load_run(args.run)  # reads the small files only; the arrays on demand
+    check_output(args.output if args.output is not None else run.path / "view.html", args.force, run.path)
+    out = write(run, args.output, force=args.force, partial=args.partial)
     print(f"wrote {out} ({out.stat().st_size / 1e6:.1f} MB; open it in a browser, no server needed)")
+    _say_partial(run)
     return 0
 
 
@@ -161,6 +176,10 @@ def cmd_run(args) -> int:
     return 0
 
 
+PARTIAL_HELP = ("write a run that is not whole (cut short, or lacking a file its config names): the phases it "
+                "holds, and the output says which")
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="snn-rat", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", required=True)
@@ -176,7 +195,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="override a key of the experiment file, e.g. walk.duration_s=60 (repeatable)")
     r.add_argument("--quiet", action="store_true",
                    help="no progress (otherwise on stderr: a bar per phase, or a line every 10%% when not a terminal)")
-    r.set_defaults(func=cmd_run)
+    r.set_defaults(func=cmd_run, parser=r)
 
     sw = sub.add_parser("sweep", aliases=["seeds"],
                         help="run an experiment over seeds and a grid of values, on Dask; statistics and figures")
@@ -194,7 +213,7 @@ def build_parser() -> argparse.ArgumentParser:
     where.add_argument("--scheduler", help="address of a running Dask scheduler, e.g. tcp://10.0.0.1:8786")
     sw.add_argument("--run-figures", action="store_true", help="also draw every run's own figures")
     sw.add_argument("--quiet", action="store_true", help="no progress lines")
-    sw.set_defaults(func=cmd_sweep)
+    sw.set_defaults(func=cmd_sweep, parser=sw)
 
     ex = sub.add_parser("export", help="export the circuit (nir) or a run (nwb, mcap) to an exchange format")
     exs = ex.add_subparsers(dest="format", required=True)
@@ -211,20 +230,24 @@ def build_parser() -> argparse.ArgumentParser:
     en.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a circuit key")
     en.add_argument("-o", "--output", required=True, help="the .nir file to write")
     en.add_argument("--force", action="store_true", help="replace an existing file")
-    en.set_defaults(func=cmd_export_nir)
+    en.add_argument("--partial", action="store_true", help="with --run: take the weights of a run that is not whole "
+                                                           "(cut short, or lacking a file its config names)")
+    en.set_defaults(func=cmd_export_nir, parser=en)
     for fmt, what, suffix in (("nwb", "a run as Neurodata Without Borders (pynwb, NWB Widgets, Neurosift)", "nwb"),
                               ("mcap", "a run as MCAP of ROS 2 messages (Foxglove, ros2 bag play)", "mcap")):
         e = exs.add_parser(fmt, help=what)
         e.add_argument("run", help="run folder")
         e.add_argument("-o", "--output", required=True, help=f"the .{suffix} file to write")
         e.add_argument("--force", action="store_true", help="replace an existing file")
-        e.set_defaults(func=cmd_export_run)
+        e.add_argument("--partial", action="store_true", help=PARTIAL_HELP)
+        e.set_defaults(func=cmd_export_run, parser=e)
 
     v = sub.add_parser("view", help="write a run as one self-contained HTML page (zoomable plots, path)")
     v.add_argument("run", help="run folder")
     v.add_argument("-o", "--output", help="the .html file to write (default: RUN/view.html)")
     v.add_argument("--force", action="store_true", help="replace an existing file")
-    v.set_defaults(func=cmd_view)
+    v.add_argument("--partial", action="store_true", help=PARTIAL_HELP)
+    v.set_defaults(func=cmd_view, parser=v)
 
     w = sub.add_parser("world", help="drive a scripted path through an arena and plot every sensor")
     w.add_argument("arena", nargs="?", default="open_field",
@@ -235,11 +258,11 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--set", action="append", metavar="KEY=VALUE",
                    help="override a config key, e.g. arena.bumpers[0].height_m=0.02 (repeatable)")
     w.add_argument("--gui", action="store_true", help="open pybullet's window (needs a display)")
-    w.set_defaults(func=cmd_world)
+    w.set_defaults(func=cmd_world, parser=w)
 
     pl = sub.add_parser("plot", help="redraw the figures of a saved run")
     pl.add_argument("run", help="run folder")
-    pl.set_defaults(func=cmd_plot)
+    pl.set_defaults(func=cmd_plot, parser=pl)
     return p
 
 
@@ -248,10 +271,14 @@ def main(argv: list[str] | None = None) -> int:
     written); 130 / 143 a run stopped by SIGINT / SIGTERM (its folder holds the data)."""
     from .core.config import ConfigError
     from .experiment import FiguresFailed, RunFailed, RunInterrupted
+    from .export.common import OutputError
     from .results.store import RunError
     from .sweep import SweepInterrupted
 
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args, extra = parser.parse_known_args(argv)
+    if extra:  # the usage of the subcommand given, not the top level's
+        getattr(args, "parser", parser).error(f"unrecognized arguments: {' '.join(extra)}")
     try:
         return args.func(args)
     except RunInterrupted as stop:
@@ -266,9 +293,16 @@ def main(argv: list[str] | None = None) -> int:
     except FiguresFailed as exc:
         print(f"\nsnn-rat: {exc}", file=sys.stderr)
         return 1
+    except OutputError as exc:
+        print(f"snn-rat: error: {exc}", file=sys.stderr)
+        return exc.exit_code
     except (ConfigError, RunError, ValueError) as exc:
         print(f"snn-rat: error: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:  # a file that could not be read or written, named by the system
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"snn-rat: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:  # a second Ctrl-C outside a run
         print("\nsnn-rat: interrupted", file=sys.stderr)
         return 130

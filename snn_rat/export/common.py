@@ -9,6 +9,7 @@ phase and every timestamp is in seconds of robot (simulated) time, never the wal
 from __future__ import annotations
 
 import contextlib
+import errno
 import json
 import os
 import re
@@ -17,34 +18,100 @@ from pathlib import Path
 
 import numpy as np
 
-from ..results.store import Run, RunError, file_mode
+from ..results.store import Run, RunError, file_mode, is_run_file
 
 
 class ExportError(ValueError):
     """Bad input to an exporter: a run it cannot export or an output it must not replace."""
 
 
-def check_output(path: str | Path, force: bool) -> Path:
-    """The output path; an existing file is refused unless ``force``."""
+class OutputError(ExportError):
+    """The output file cannot be written (no permission, a parent that is a file, a
+    read-only file system); ``exit_code`` 2 for a bad path, 1 for a full disk or an I/O error."""
+
+    def __init__(self, message: str, exit_code: int = 2):
+        super().__init__(message)
+        self.exit_code = exit_code
+
+
+_NO_ROOM = (errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EIO)
+
+
+def output_error(path: str | Path, exc: OSError) -> OutputError:
+    """An :class:`OutputError` naming ``path`` and what the system said."""
+    what = exc.strerror or str(exc)
+    where = f" ({exc.filename})" if exc.filename and str(exc.filename) != str(path) else ""
+    return OutputError(f"{path}: cannot be written: {what}{where}; nothing written",
+                       exit_code=1 if exc.errno in _NO_ROOM else 2)
+
+
+def check_output(path: str | Path, force: bool, run_dir: str | Path | None = None) -> Path:
+    """The output path; an existing file is refused unless ``force``, a file of the run
+    being read (``run_dir``: its ``run.json``, ``*.npz``, ``figures/``, ...) always, and so
+    is a path whose folder cannot be made or written (a parent that is a file, no
+    permission), before anything is read."""
     path = Path(path)
-    if path.exists() and not force:
-        raise ExportError(f"{path} exists; use --force to replace it")
+    if str(path) == "" or path.name in ("", ".", ".."):
+        raise ExportError(f"{str(path)!r} is not a file name")
+    if run_dir is not None and Path(run_dir).is_dir() and path.resolve() == Path(run_dir).resolve():
+        raise ExportError(f"{path} is the run folder being read, not a file")
+    if run_dir is not None and Path(run_dir).is_dir() and is_run_file(run_dir, path):
+        raise ExportError(f"{path} is a file of the run {run_dir} being read; refusing to write over it "
+                          "(choose an output outside the run's own files)")
     if path.is_dir():
         raise ExportError(f"{path} is a folder, not a file")
+    if (path.exists() or path.is_symlink()) and not force:
+        raise ExportError(f"{path} exists; use --force to replace it")
+    parent = path.parent
+    while not parent.exists() and parent != parent.parent:
+        if parent.is_symlink():  # a link to nowhere
+            break
+        parent = parent.parent
+    if parent.exists() and not parent.is_dir():
+        raise ExportError(f"{path}: cannot be written: {parent} is not a folder; nothing written")
+    if parent.is_dir() and not os.access(parent, os.W_OK | os.X_OK):
+        raise ExportError(f"{path}: cannot be written: no permission to write in {parent}; nothing written")
     return path
+
+
+def require_whole(run: Run, partial: bool, need_phases: bool = True) -> list[str]:
+    """What the run lacks (:meth:`Run.missing`); a run that lacks anything is refused
+    unless ``partial``, naming what is missing and the phases it holds.  With
+    ``need_phases``, a run without a phase of recorded ticks is refused, ``partial`` or not."""
+    missing = run.missing()
+    if need_phases:
+        held = require_phases(run)
+    else:
+        held = [p for p in run.phases if "tick_t" in run.phase(p) and len(run.phase(p).t)]
+    if missing and not partial:
+        raise ExportError(f"{run.path}: not a whole run: {'; '.join(missing)}; nothing written "
+                          f"(--partial exports what it holds: phases {', '.join(held) or 'none'})")
+    return missing
+
+
+def partial_note(run: Run, phases: list[str]) -> str:
+    """One sentence for a partial export: the phases it holds of those the config names,
+    and what the run lacks; empty for a whole run."""
+    missing = run.missing()
+    if not missing:
+        return ""
+    named = run.named_phases
+    of = f" (its config names {', '.join(named)})" if named else ""
+    return f"PARTIAL RUN: holds phases {', '.join(phases) or 'none'}{of}; not whole: {'; '.join(missing)}."
 
 
 def require_phases(run: Run) -> list[str]:
     """The run's closed-loop phases, each with ticks; a run without raises naming its folder."""
-    phases = [p for p in run.phases if len(run.phase(p).t) > 0]
-    if not phases:
-        raise ExportError(f"{run.path}: no closed-loop phase with recorded ticks (phase_<name>.npz); "
-                          "nothing to export")
-    for p in phases:
+    for p in run.phases:
         view = run.phase(p)
         for key in ("tick_t", "tick_x", "tick_y", "spike_i", "spike_t", "neuron_names"):
             if key not in view:
                 raise RunError(f"{view.path}: no array {key!r}; not a closed-loop phase file")
+    phases = [p for p in run.phases if len(run.phase(p).t) > 0]
+    if not phases:
+        raise ExportError(f"{run.path}: no closed-loop phase with recorded ticks (phase_<name>.npz); "
+                          "nothing to export" + (f" (not a whole run: {'; '.join(run.missing())})"
+                                                 if run.missing() else ""))
     return phases
 
 
@@ -59,15 +126,21 @@ def atomic_path(path: Path):
     file is synced and renamed onto ``path`` (with the umask's permissions), otherwise
     removed, so an existing ``path`` is never left half written."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=f".tmp{path.suffix}")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=f".tmp{path.suffix}")
+    except OSError as exc:
+        raise output_error(path, exc) from None
     os.close(fd)
     try:
-        yield Path(tmp)
-        os.chmod(tmp, file_mode())
-        with open(tmp, "rb") as fh:
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
+        try:
+            yield Path(tmp)
+            os.chmod(tmp, file_mode())
+            with open(tmp, "rb") as fh:
+                os.fsync(fh.fileno())
+            os.replace(tmp, path)
+        except OSError as exc:
+            raise output_error(path, exc) from exc
     finally:
         if os.path.exists(tmp):
             os.unlink(tmp)

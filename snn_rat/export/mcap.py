@@ -42,8 +42,8 @@ import numpy as np
 from mcap_ros2.writer import Writer
 
 from ..results.store import Run
-from .common import (atomic_path, check_output, has_sensors, jpeg_frames, period_s, plastic_labels,
-                     require_phases)
+from .common import (atomic_path, check_output, has_sensors, jpeg_frames, partial_note, period_s, plastic_labels,
+                     require_phases, require_whole)
 from .ros2_msgs import MARKER, msgdef
 
 TOPICS = {
@@ -166,11 +166,14 @@ def _sensor_links(run: Run) -> list[tuple[str, tuple[float, float, float]]]:
     return out
 
 
-def write(run: Run, path: str | Path, force: bool = False) -> dict[str, int]:
+def write(run: Run, path: str | Path, force: bool = False, partial: bool = False) -> dict[str, int]:
     """Write the run as an MCAP file at ``path`` (atomically; an existing file only with
-    ``force``).  Returns the number of messages per topic; a topic missing from it was
-    not written (no sensor recording)."""
-    path = check_output(path, force)
+    ``force``, a file of the run never).  A run that is not whole (:meth:`Run.missing`)
+    only with ``partial``; the file then holds a metadata record ``partial_run`` (the
+    phases it holds, those the config names, what the run lacks).  Returns the number of
+    messages per topic; a topic missing from it was not written (no sensor recording)."""
+    path = check_output(path, force, run.path)
+    missing = require_whole(run, partial)
     phases = require_phases(run)
     offsets = run.phase_offsets()
     counts = {topic: 0 for topic in TOPICS}
@@ -181,6 +184,9 @@ def write(run: Run, path: str | Path, force: bool = False) -> dict[str, int]:
                                         "seed": str(run.info.get("seed", "")), "status": run.status,
                                         "phases": ",".join(phases),
                                         "phase_starts_s": ",".join(f"{offsets[p]:.6f}" for p in phases)})
+        if missing:
+            writer.add_metadata("partial_run", {"phases": ",".join(phases), "phases_named": ",".join(run.named_phases),
+                                                "missing": "; ".join(missing), "note": partial_note(run, phases)})
 
         def emit(topic: str, t: float, msg: dict) -> None:
             writer.write_message(topic, schemas[TOPICS[topic]], msg, log_time=_ns(t), publish_time=_ns(t),

@@ -251,11 +251,11 @@ def _eta_str(eta: float) -> str:
 
 def write(path: str | Path, graph: nir.NIRGraph) -> Path:
     """Write ``graph`` to ``path`` (note NIR's argument order: file first)."""
+    from .common import atomic_path
+
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp")
-    nir.write(tmp, graph)
-    tmp.replace(path)
+    with atomic_path(path) as tmp:
+        nir.write(tmp, graph)
     return path
 
 
@@ -283,6 +283,11 @@ def run_snapshot(run, at: str = "end"):
     weight figure).  Reads the typed run result only."""
     from ..core.config import build
 
+    if not isinstance(run.config.get("circuit"), dict):
+        from ..results.store import RunError
+
+        raise RunError(f"{run.path / 'config.json'}: no resolved 'circuit' (not a closed-loop run?); "
+                       "no circuit to export")
     spec = build(CircuitSpec, run.config["circuit"], str(run.path / "config.json"), "circuit")
     w = np.array(spec.initial_weights(), dtype=float)
     ks = spec.plastic_indices()

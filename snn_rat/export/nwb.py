@@ -7,7 +7,9 @@ the first phase, :mod:`snn_rat.export.common`):
   (its name: ``grid_0``, ``motion``, ...) and ``population``; ``spike_times`` in s;
   the neural time step as ``resolution``.
 - ``epochs``: one interval per phase, tagged with its name, with the phase's props,
-  plasticity, start weights and whether it ran to its end.
+  plasticity, start weights, whether it ran to its end and whether the run it comes
+  from is whole (``run_complete``; false in a ``--partial`` export, whose session
+  description names the phases it holds and what the run lacks).
 - ``processing/behavior``: ``Position`` with three ``SpatialSeries`` (x, y in m, arena
   frame): ``true_pose`` (the simulator's ground truth), ``estimated_pose`` (what the grid
   neurons read) and ``odometry``; ``CompassDirection`` with the three headings (rad);
@@ -44,7 +46,8 @@ from pynwb.misc import Units
 
 from .. import __version__
 from ..results.store import Run
-from .common import atomic_path, check_output, colors, config_json, period_s, plastic_labels, population, require_phases
+from .common import (atomic_path, check_output, colors, config_json, partial_note, period_s, plastic_labels, population,
+                     require_phases, require_whole)
 
 SESSION_START = datetime(2000, 1, 1, tzinfo=timezone.utc)  # a fixed origin, not a wall-clock time
 ARENA_FRAME = ("arena frame: origin at the centre of the arena floor, x towards the centre of the red arc "
@@ -75,11 +78,14 @@ def build(run: Run) -> NWBFile:
     exp = cfg.get("experiment", {})
     seed = run.info.get("seed", cfg.get("seed", 0))
     ident = f"snn-rat/{exp.get('name', run.kind)}/seed-{seed}/{run.info.get('config_hash', 'unhashed')}"
+    note = partial_note(run, phases)
+    if note:
+        ident += f"/partial-{'-'.join(phases)}"
     nwb = NWBFile(
         session_description=(f"snn-rat run of the experiment '{exp.get('name', run.kind)}' (seed {seed}): "
                              f"{exp.get('description', '')}. A spiking circuit (Brian2) drives a simulated "
                              "differential-drive robot (pybullet) in a circular open field, closed loop; "
-                             f"phases {', '.join(phases)}; run status {run.status}."),
+                             f"phases {', '.join(phases)}; run status {run.status}." + (f" {note}" if note else "")),
         identifier=ident,
         session_start_time=SESSION_START,
         timestamps_reference_time=SESSION_START,
@@ -106,7 +112,7 @@ def build(run: Run) -> NWBFile:
             species="Rattus norvegicus", sex="O", age="P0D"),
     )
     _units(nwb, run, phases, offsets)
-    _epochs(nwb, run, phases, offsets)
+    _epochs(nwb, run, phases, offsets, whole=not note)
     behavior = nwb.create_processing_module("behavior", "Pose of the robot and its behaviour, per control tick")
     pos = Position(name="Position")
     heading = CompassDirection(name="CompassDirection")
@@ -153,13 +159,16 @@ def _units(nwb: NWBFile, run: Run, phases: list[str], offsets: dict) -> None:
                      population=population(n, circuit))
 
 
-def _epochs(nwb: NWBFile, run: Run, phases: list[str], offsets: dict) -> None:
+def _epochs(nwb: NWBFile, run: Run, phases: list[str], offsets: dict, whole: bool = True) -> None:
     for col, desc in (("phase", "the phase's name in the experiment file"),
                       ("bumpers", "the road bumpers stand in the arena"),
                       ("vibration_input", "the vibration neuron receives the IMU's vibration"),
                       ("plasticity", "the plastic synapses learn (Oja's rule)"),
                       ("start_weights", "'initial' (the circuit file's) or 'learned' (from the phase that learned)"),
-                      ("complete", "the phase ran to its end (false: cut by a stop or a failure)")):
+                      ("complete", "the phase ran to its end (false: cut by a stop or a failure)"),
+                      ("run_complete", "the run this file comes from is whole: every phase its config names, "
+                                       "status complete (false: a partial export; the session description "
+                                       "names the phases it holds and what the run lacks)")):
         nwb.add_epoch_column(col, desc)
     for ph in phases:
         pc = run.phase_config(ph)
@@ -168,7 +177,7 @@ def _epochs(nwb: NWBFile, run: Run, phases: list[str], offsets: dict) -> None:
         nwb.add_epoch(start_time=start, stop_time=start + len(view.t) * period_s(run, ph), tags=[ph], phase=ph,
                       bumpers=bool(pc.get("bumpers", True)), vibration_input=bool(pc.get("vibration", True)),
                       plasticity=bool(pc.get("plasticity", False)), start_weights=str(pc.get("weight", "initial")),
-                      complete=bool(view.complete))
+                      complete=bool(view.complete), run_complete=whole)
 
 
 def _avoidances(run: Run, phases: list[str], offsets: dict, mode: np.ndarray, period: float) -> TimeIntervals:
@@ -249,10 +258,12 @@ def _path(obj) -> str:
     return "/".join(reversed(parts))
 
 
-def write(run: Run, path: str | Path, force: bool = False) -> Path:
+def write(run: Run, path: str | Path, force: bool = False, partial: bool = False) -> Path:
     """Write the run as an NWB file at ``path`` (atomically; an existing file only with
-    ``force``).  Returns the path."""
-    path = check_output(path, force)
+    ``force``, a file of the run never).  A run that is not whole (:meth:`Run.missing`)
+    only with ``partial``, and the file says so.  Returns the path."""
+    path = check_output(path, force, run.path)
+    require_whole(run, partial)
     nwb = build(run)
     _fix_object_ids(nwb, nwb.identifier)
     with atomic_path(path) as tmp:

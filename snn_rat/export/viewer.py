@@ -31,8 +31,8 @@ from bokeh.plotting import figure
 from bokeh.resources import INLINE
 
 from ..results.store import Run
-from .common import (atomic_path, check_output, colors, period_s, plastic_labels, population, require_phases,
-                     thresholds)
+from .common import (atomic_path, check_output, colors, partial_note, period_s, plastic_labels, population,
+                     require_phases, require_whole, thresholds)
 
 MODES = ("explore", "back up", "turn", "escape", "orient")
 WIDTH, PATH_SIZE = 900, 460
@@ -201,13 +201,25 @@ def _stable_ids(html: str, seed_text: str) -> str:
     return _MODEL_ID.sub(lambda m: models.setdefault(m.group(0), f'"p{1000 + len(models)}"'), html)
 
 
-def write(run: Run, path: str | Path | None = None, force: bool = False) -> Path:
+def title(run: Run) -> str:
+    """The page's title: the experiment and seed, and for a run that is not whole the
+    phases the page holds and what the run lacks."""
+    exp = run.config.get("experiment", {})
+    text = f"snn-rat: {exp.get('name', run.kind)} seed {run.info.get('seed', '')}"
+    note = partial_note(run, require_phases(run))
+    return f"{text} ({note.rstrip('.')})" if note else text
+
+
+def write(run: Run, path: str | Path | None = None, force: bool = False, partial: bool = False) -> Path:
     """Write the viewer page of ``run`` at ``path`` (default ``<run>/view.html``), atomically;
-    an existing file only with ``force``.  Returns the path."""
-    path = check_output(path if path is not None else run.path / "view.html", force)
+    an existing file only with ``force``, a file of the run never.  A run that is not
+    whole (:meth:`Run.missing`) only with ``partial``; its title then says which phases
+    the page holds.  Returns the path."""
+    path = check_output(path if path is not None else run.path / "view.html", force, run.path)
+    require_whole(run, partial)
     layout = build(run)
     exp = run.config.get("experiment", {})
-    html = file_html(layout, INLINE, title=f"snn-rat: {exp.get('name', run.kind)} seed {run.info.get('seed', '')}")
+    html = file_html(layout, INLINE, title=title(run))
     html = _stable_ids(html, f"{exp.get('name', run.kind)}/{run.info.get('seed', '')}/{run.info.get('config_hash', '')}")
     with atomic_path(path) as tmp:
         tmp.write_text(html, encoding="utf-8")

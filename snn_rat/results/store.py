@@ -40,6 +40,7 @@ import numpy as np
 from .. import __version__
 
 RUN_FILE = "run.json"
+RUN_FILES = (RUN_FILE, "config.json", "summary.json", "events.json", "schema.json", "timing.json", "circuit.nir")
 STATUSES = ("running", "complete", "interrupted", "failed")
 RUN_FILE_RESERVE = 8192
 _ZIP_DATE = (1980, 1, 1, 0, 0, 0)
@@ -281,7 +282,8 @@ class Run:
     ``events`` and ``schema`` are read at once, array files on first access."""
 
     def __init__(self, path: Path, info: dict, config: dict, summary: dict, files: dict[str, Path],
-                 events: list, schema: dict):
+                 events: list, schema: dict, present: tuple[str, ...] | None = None,
+                 cut: tuple[str, ...] = ()):
         self.path = path
         self.info = info
         self.config = config
@@ -289,6 +291,8 @@ class Run:
         self.events = events
         self.schema = schema
         self._views = {name: PhaseView(p) for name, p in files.items()}
+        self._present = set(RUN_FILES if present is None else present)  # the JSON files found
+        self._cut = tuple(cut)  # array files that say their phase was cut short
 
     @property
     def kind(self) -> str:
@@ -302,7 +306,37 @@ class Run:
 
     @property
     def complete(self) -> bool:
-        return self.status == "complete"
+        """Whether the run is whole: ``run.json`` says ``complete`` and the folder holds every
+        file its config names (:meth:`missing` is empty)."""
+        return not self.missing()
+
+    @property
+    def named_phases(self) -> list[str]:
+        """The closed-loop phases the run's config names, in order (saved or not)."""
+        return list(_phases_of(self.config))
+
+    def missing(self) -> list[str]:
+        """What keeps the run from being whole, one short phrase each (empty for a whole
+        run): a status other than ``complete``, ``summary.json`` missing, a phase of the
+        config without its ``phase_<name>.npz`` (or cut short, or one it does not name),
+        and for a closed-loop run ``events.json`` or ``schema.json`` missing."""
+        out = []
+        if self.status != "complete":
+            out.append(f"{RUN_FILE} says {self.status!r}")
+        if "summary.json" not in self._present:
+            out.append("summary.json missing")
+        named = self.named_phases
+        for ph in named:
+            if f"phase_{ph}" not in self._views:
+                out.append(f"phase_{ph}.npz missing")
+            elif f"phase_{ph}" in self._cut:
+                out.append(f"phase_{ph}.npz cut short")
+        for stem in self._views:
+            if stem.startswith("phase_") and stem[len("phase_"):] not in named:
+                out.append(f"{stem}.npz is of a phase the config does not name")
+        if named:
+            out.extend(f"{name} missing" for name in ("events.json", "schema.json") if name not in self._present)
+        return out
 
     def phase_status(self) -> dict[str, bool]:
         """Each saved phase, in order, and whether it ran to its end."""
@@ -368,13 +402,32 @@ class Run:
             raise KeyError(f"{self.path}: no array file {name}.npz (has {sorted(self._views)})") from None
 
 
-def _check_npz(npz: Path) -> None:
-    """Open the archive's index (cheap) so a corrupt file is reported at load time."""
+def _check_npz(npz: Path) -> bool:
+    """Open the archive's index (cheap) so a corrupt file is reported at load time; whether
+    the file says its phase ran to its end (its ``complete`` flag, true without one)."""
     try:
         with np.load(npz, allow_pickle=False) as data:
-            data.files
+            return bool(data["complete"]) if "complete" in data.files else True
     except Exception as exc:
         raise RunError(f"{npz}: corrupt array file ({type(exc).__name__}: {exc})") from None
+
+
+def _phases_of(config) -> dict:
+    exp = config.get("experiment", {}) if isinstance(config, dict) else {}
+    phases = exp.get("phases", {}) if isinstance(exp, dict) else {}
+    return phases if isinstance(phases, dict) else {}
+
+
+def is_run_file(run_dir: str | Path, path: str | Path) -> bool:
+    """Whether ``path`` (existing or not, through any link) is, or would become, a file of
+    the run folder ``run_dir``: one of :data:`RUN_FILES`, an array file (``*.npz``, which
+    :func:`load_run` reads) or anything under ``figures/``."""
+    run_dir, path = Path(run_dir).resolve(), Path(path).resolve()
+    if path == run_dir:
+        return True
+    if path.parent == run_dir:
+        return path.name in RUN_FILES or path.suffix == ".npz"
+    return run_dir / "figures" in path.parents
 
 
 def load_run(folder: str | Path) -> Run:
@@ -386,12 +439,22 @@ def load_run(folder: str | Path) -> Run:
     if not isinstance(info, dict) or info.get("status") not in STATUSES:
         raise RunError(f"{folder / RUN_FILE}: corrupt (no valid 'status')")
     config = _read_json(folder / "config.json")
+    exp = config.get("experiment", {}) if isinstance(config, dict) else None
+    if not isinstance(exp, dict) or not isinstance(exp.get("phases", {}), dict):
+        raise RunError(f"{folder / 'config.json'}: corrupt (not a run's config: no mapping "
+                       f"{'experiment' if not isinstance(exp, dict) else 'experiment.phases'})")
     summary = _read_json(folder / "summary.json") if (folder / "summary.json").exists() else {}
-    files = {}
+    files, cut = {}, []
     for npz in sorted(folder.glob("*.npz")):
-        _check_npz(npz)
+        if not _check_npz(npz):
+            cut.append(npz.stem)
         files[npz.stem] = npz
     events = _read_json(folder / "events.json") if (folder / "events.json").exists() else []
     schema = _read_json(folder / "schema.json") if (folder / "schema.json").exists() else {}
+    for name, value, kind in (("summary.json", summary, dict), ("events.json", events, list),
+                              ("schema.json", schema, dict)):
+        if not isinstance(value, kind):
+            raise RunError(f"{folder / name}: corrupt (not a JSON {'object' if kind is dict else 'list'})")
+    present = tuple(name for name in RUN_FILES if (folder / name).is_file())
     return Run(path=folder, info=info, config=config, summary=summary, files=files, events=events,
-               schema=schema)
+               schema=schema, present=present, cut=tuple(cut))
