@@ -74,6 +74,8 @@ def cmd_export_nir(args) -> int:
         tau = spec.neurons[spec.index(rule["post"])].lif(spec.lif).tau_m_s
         at = f"[{rule['row']}, {rule['col']}]" if "row" in rule else ""
         print(f"  {rule['pre']}->{rule['post']}: {node}{at} W = {w:.6g} s (jump {w / tau:.4f})  [{source.get('at', 'file')}]")
+    if source.get("partial"):
+        print(f"snn-rat: {source['partial']}", file=sys.stderr)
     return 0
 
 

@@ -405,6 +405,8 @@ class Run:
 def _check_npz(npz: Path) -> bool:
     """Open the archive's index (cheap) so a corrupt file is reported at load time; whether
     the file says its phase ran to its end (its ``complete`` flag, true without one)."""
+    if npz.is_file() and not zipfile.is_zipfile(npz):  # np.load would take it for a pickle
+        raise RunError(f"{npz}: corrupt array file (not a zip archive)")
     try:
         with np.load(npz, allow_pickle=False) as data:
             return bool(data["complete"]) if "complete" in data.files else True
