@@ -21,6 +21,7 @@ import argparse
 import hashlib
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -381,7 +382,8 @@ def try_case(case: Case, base: Path, work: Path, unprivileged: int | None) -> di
     if case.user and case.out == "RUN/view.html":
         for p in [run, *run.rglob("*")]:
             os.chmod(p, 0o755 if p.is_dir() else 0o644)
-    err = first_line(proc.stderr).replace(str(run), "RUN").replace(f"{tmp}/", "")
+    err = first_line(proc.stderr).replace(str(run), "RUN" if case.run == "run" else case.run)
+    err = re.sub(r"\.[A-Za-z0-9_]{8}\.tmp", ".XXXXXXXX.tmp", err.replace(f"{tmp}/", ""))  # mkstemp's random part
     return {"exit": proc.returncode, "stderr": err, "traceback": traceback,
             "bad_export": bad_export, "changed": changed, "says": says, "ok": ok and not leftovers,
             "leftovers": leftovers, "whole": whole}
