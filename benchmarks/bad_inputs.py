@@ -26,7 +26,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -111,7 +111,6 @@ class Case:
     expect: int = 2
     make: object = None      # make(run_dir, tmp): damages the copy or sets the scene
     user: bool = False       # run as an unprivileged user (a read-only folder means something)
-    notes: dict = field(default_factory=dict)
 
 
 # ------------------------------------------------------------------ damaged copies
