@@ -36,7 +36,10 @@ def test_the_recorded_run_comes_out_the_same(tmp_path, name, seed, bitwise):
     problems = compare_run(REFERENCE[f"{name}/{seed}"], ref_arrays, got, folder_arrays(tmp_path / f"{name}-{seed}"),
                            bitwise)
     mode = "bit for bit" if bitwise else "within tolerance (recorded on another platform)"
-    assert not problems, f"{name} seed {seed}, floats compared {mode}:\n" + "\n".join(problems[:12])
+    if problems:
+        more = f"\n... and {len(problems) - 12} more" if len(problems) > 12 else ""
+        pytest.fail(f"{name} seed {seed} differs from its reference (floats compared {mode}):\n"
+                    + "\n".join(problems[:12]) + more, pytrace=False)
     assert snn_rat.load_run(tmp_path / f"{name}-{seed}").complete
 
 
@@ -53,3 +56,36 @@ def test_every_recorded_array_is_kept_and_matches_its_digest():
         assert set(kept) == set(case["arrays"]), (name, seed)
         for key, a in kept.items():
             assert array_digest(np.asarray(a)) == case["arrays"][key], (name, seed, key)
+
+
+def _case(spike_t, spike_i, pose_x, weight=0.5, count=3):
+    from make_reference import array_digest
+
+    arrays = {"phase_a/spike_t": np.asarray(spike_t, dtype=float), "phase_a/spike_i": np.asarray(spike_i),
+              "phase_a/neuron_names": np.array(["vibration", "motion"]),
+              "phase_a/tick_t": np.array([0.0, 0.05, 0.1]), "phase_a/tick_pose_x": np.asarray(pose_x, dtype=float)}
+    digest = {"arrays": {k: array_digest(a) for k, a in arrays.items()},
+              "summary": {"weight_end": weight, "spikes": {"motion": count}}, "events": [{"t": 0.05, "cause": "x"}]}
+    return digest, arrays
+
+
+def test_the_comparison_names_a_moved_spike_and_a_float_out_of_tolerance():
+    ref = _case([0.001, 0.002, 0.004], [0, 1, 1], [0.1, 0.2, 0.3])
+    assert compare_run(*ref, *ref, bitwise=True) == []
+    moved = _case([0.001, 0.003, 0.004], [0, 1, 1], [0.1, 0.2, 0.3])
+    (first,) = [p for p in compare_run(*ref, *moved, bitwise=False) if "spikes differ" in p]
+    assert "first at spike 1: recorded motion at 0.0020 s, now motion at 0.0030 s" in first
+    extra = _case([0.001, 0.002, 0.004, 0.005], [0, 1, 1, 0], [0.1, 0.2, 0.3])
+    assert any("then spike 3 only now: vibration at 0.0050 s" in p for p in compare_run(*ref, *extra, bitwise=False))
+    # a last-bit difference: refused bit for bit, accepted within the pose tolerance
+    ulp = _case([0.001, 0.002, 0.004], [0, 1, 1], [0.1, np.nextafter(0.2, 1.0), 0.3])
+    assert any("not bit for bit" in p and "index 1 (t = 0.050 s)" in p for p in compare_run(*ref, *ulp, bitwise=True))
+    assert compare_run(*ref, *ulp, bitwise=False) == []
+    far = _case([0.001, 0.002, 0.004], [0, 1, 1], [0.1, 0.2 + 1e-6, 0.3])
+    assert any("beyond the pose tolerance" in p for p in compare_run(*ref, *far, bitwise=False))
+    # the summary: an integer exactly, a float within its tolerance elsewhere
+    count = _case([0.001, 0.002, 0.004], [0, 1, 1], [0.1, 0.2, 0.3], count=4)
+    assert compare_run(*ref, *count, bitwise=False) == ["summary.spikes.motion: recorded 3, now 4"]
+    w = _case([0.001, 0.002, 0.004], [0, 1, 1], [0.1, 0.2, 0.3], weight=0.5 + 1e-15)
+    assert compare_run(*ref, *w, bitwise=False) == []
+    assert compare_run(*ref, *w, bitwise=True) == [f"summary.weight_end: recorded 0.5, now {0.5 + 1e-15!r}"]

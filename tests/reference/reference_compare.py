@@ -95,10 +95,12 @@ class Where:
             and i < len(t) else ""
         rest = ""
         if len(index) > 1:
-            names = self.arrays.get(f"{stem}/neuron_names")
             j = int(index[1])
-            if key.endswith("tick_counts") and names is not None and j < len(names):
-                rest = f", neuron {names[j]}"
+            labels = {"tick_counts": ("neuron", "neuron_names"), "tick_rates": ("neuron", "neuron_names"),
+                      "tick_plastic_weights": ("synapse", "plastic_labels")}.get(key.split("/", 1)[-1])
+            names = self.arrays.get(f"{stem}/{labels[1]}") if labels else None
+            if names is not None and j < len(names):
+                rest = f", {labels[0]} {names[j]}"
             else:
                 rest = f", column {','.join(str(int(x)) for x in index[1:])}"
         return f"index {i}{at}{rest}"
@@ -143,7 +145,7 @@ def compare_array(key: str, want: np.ndarray, got: np.ndarray, bitwise: bool, wh
             return []
         idx = np.argwhere(bad)[0]
         return [f"{key}: {int(bad.sum())} values differ; first at {where.tick(key, idx)}: "
-                f"recorded {want[tuple(idx)]!r}, now {got[tuple(idx)]!r}"]
+                f"recorded {want[tuple(idx)].item()!r}, now {got[tuple(idx)].item()!r}"]
     if bitwise:
         if want.tobytes() == got.tobytes():
             return []
@@ -173,8 +175,8 @@ def _beyond_tolerance(key: str, w: np.ndarray, g: np.ndarray, kind: Kind, where:
     finite = ~nan & ~inf
     largest = float(np.max(np.abs(g - w)[finite])) if finite.any() else float("nan")
     return [f"{key}: {int(bad.sum())} values beyond the {kind.name} tolerance (rtol {kind.rtol:g}, atol "
-            f"{kind.atol:g}); first at {where.tick(key, idx)}: recorded {w[tuple(idx)]!r}, now "
-            f"{g[tuple(idx)]!r}; largest difference {largest:.3g}"]
+            f"{kind.atol:g}); first at {where.tick(key, idx)}: recorded {w[tuple(idx)].item()!r}, now "
+            f"{g[tuple(idx)].item()!r}; largest difference {largest:.3g}"]
 
 
 def compare_values(path: str, want, got, bitwise: bool) -> list[str]:
