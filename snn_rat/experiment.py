@@ -79,16 +79,21 @@ def _canonical(obj):
 # keys that choose how a run executes, not what it computes: the world in its own process
 # or in the run's gives the same run bit for bit (tests/test_closed_loop.py)
 EXECUTION_KEYS = ("parallel",)
+# keys added after runs were first hashed, left out of the hash at their default so that a
+# run made before them keeps its hash (and a sweep folder of it resumes): name -> default
+HASH_NEUTRAL_DEFAULTS = {"world": "pybullet"}
 
 
 def config_hash(cfg, files, seed: int) -> str:
     """SHA-256 (hex) of what decides a run's result: the resolved experiment (less
-    :data:`EXECUTION_KEYS`), the resolved files it names (arena, robot, circuit,
+    :data:`EXECUTION_KEYS`, and the keys of :data:`HASH_NEUTRAL_DEFAULTS` at their
+    default), the resolved files it names (arena, robot, circuit,
     bindings, after every override) and the seed.  ``run.json`` keeps it, so a sweep can
     tell a finished run of the same config from one of another."""
     exp = _canonical(cfg)
     if isinstance(exp, dict):
-        exp = {k: v for k, v in exp.items() if k not in EXECUTION_KEYS}
+        exp = {k: v for k, v in exp.items() if k not in EXECUTION_KEYS
+               and not (k in HASH_NEUTRAL_DEFAULTS and v == HASH_NEUTRAL_DEFAULTS[k])}
     data = {"experiment": exp, "files": _canonical(files), "seed": int(seed)}
     text = json.dumps(data, sort_keys=True, allow_nan=True, default=str)
     return hashlib.sha256(text.encode("utf-8")).hexdigest()

@@ -5,7 +5,7 @@ from types import SimpleNamespace
 
 import pytest
 
-from snn_rat.worlds.pybullet.spec import load_arena, load_robot
+from snn_rat.worlds.spec import load_arena, load_robot
 
 
 @pytest.fixture(scope="session")

@@ -67,6 +67,43 @@ def test_no_module_imports_from_a_layer_above_it():
     assert {_part(p.relative_to(PKG)) for p in PKG.rglob("*.py")} <= set(LAYERS)
 
 
+ENGINES = sorted(p.parent.name for p in (PKG / "worlds").glob("*/__init__.py"))
+
+
+def test_no_module_outside_an_engines_folder_imports_a_world_engine():
+    """A world engine (``worlds/<engine>/``) is reached only through the registry
+    (``snn_rat.worlds.make_world``), so tasks, figures, exporters, analysis and the
+    sweep run on any engine: none of them imports one, and the engine-free specs
+    (``worlds/spec.py``) describe the arena and the robot for all of them."""
+    assert "pybullet" in ENGINES
+    bad = []
+    for path in PKG.rglob("*.py"):
+        rel = path.relative_to(PKG)
+        own = rel.parts[1] if rel.parts[0] == "worlds" and len(rel.parts) > 2 else None
+        for mod, names in _imports(path):
+            hit = mod[1] if len(mod) > 1 and mod[0] == "worlds" and mod[1] in ENGINES else None
+            if hit is None and mod == ["worlds"]:
+                hit = next((n for n in names if n in ENGINES), None)
+            if hit is not None and hit != own:
+                bad.append(f"{rel} imports {'.'.join(mod)} ({hit})")
+    assert not bad, bad
+
+
+def test_the_world_registry_builds_its_engines_and_refuses_an_unknown_one():
+    from snn_rat.core.config import ConfigError
+    from snn_rat.experiment import load_experiment
+    from snn_rat.worlds import WORLDS, make_world
+    from snn_rat.worlds.spec import load_arena, load_robot
+
+    for engine, target in WORLDS.items():
+        module, _, name = target.partition(":")
+        assert module.startswith(f"snn_rat.worlds.{engine}.") and name
+    with pytest.raises(ValueError, match="unknown world engine 'nowhere'; known: pybullet"):
+        make_world("nowhere", load_arena(), *load_robot())
+    with pytest.raises(ConfigError, match="world"):
+        load_experiment("associative_learning", ("world=nowhere",))
+
+
 def test_no_private_name_is_imported_across_modules():
     bad = [f"{p.relative_to(PKG)}: {'.'.join(m)}.{n}" for p in PKG.rglob("*.py")
            for m, names in _imports(p) for n in names if n.startswith("_") and not n.startswith("__")]

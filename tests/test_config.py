@@ -3,7 +3,7 @@
 import pytest
 
 from snn_rat.core.config import ConfigError, apply_overrides
-from snn_rat.worlds.pybullet.spec import load_arena, load_robot
+from snn_rat.worlds.spec import load_arena, load_robot
 
 BAD_ARENA_VALUES = [
     ("arena.bumpers[0].height_m=-0.01", "arena.bumpers[0].height_m", "must be > 0"),

@@ -77,7 +77,7 @@ def test_package_import_is_light():
     import subprocess
     import sys
 
-    code = ("import sys, snn_rat, snn_rat.cli, snn_rat.core.config, snn_rat.worlds, snn_rat.worlds.pybullet.spec, "
+    code = ("import sys, snn_rat, snn_rat.cli, snn_rat.core.config, snn_rat.worlds, snn_rat.worlds.spec, "
             "snn_rat.tasks, snn_rat.experiment, snn_rat.results, snn_rat.model.circuit, snn_rat.interface.bindings; "
             "print(sorted(m for m in ('brian2','pybullet','cv2','matplotlib') if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)

@@ -12,7 +12,7 @@ from snn_rat.core.config import ConfigError
 from snn_rat.experiment import load_experiment
 from snn_rat.model.circuit import load_circuit
 from snn_rat.tasks.closed_loop import lesioned, phase_weights
-from snn_rat.worlds.pybullet.spec import load_arena
+from snn_rat.worlds.spec import load_arena
 
 
 def test_cause_is_vibration_first_then_the_larger_charge():

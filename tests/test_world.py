@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from conftest import drive, pose
-from snn_rat.worlds.pybullet.spec import load_arena
+from snn_rat.worlds.spec import load_arena
 from snn_rat.worlds.pybullet.bodies import link_pose
 from snn_rat.worlds.observation import vibration
 

@@ -122,7 +122,7 @@ def arena_markers(arena: dict, t: float, bumpers: bool) -> dict:
     coloured arc (a thicker strip on the wall's inner face) and, when they stand, every
     bumper bar (a box, ``width_m`` x ``length_m`` x ``height_m``).  A ``DELETEALL`` first
     clears the last phase's."""
-    from ..worlds.pybullet.spec import BumperField
+    from ..worlds.spec import BumperField
 
     r = float(arena.get("radius_m", 1.3))
     h = float(arena.get("wall_height_m", 0.4))
@@ -151,7 +151,7 @@ def arena_markers(arena: dict, t: float, bumpers: bool) -> dict:
 def _sensor_links(run: Run) -> list[tuple[str, tuple[float, float, float]]]:
     """Each sensor's link and its offset (m) from ``base_link``, from the run's URDF (zero
     where the file is not on this machine)."""
-    from ..worlds.pybullet.spec import link_offset_m
+    from ..worlds.spec import link_offset_m
 
     robot = run.config.get("robot", {})
     urdf = run.config.get("urdf", "")

@@ -163,7 +163,7 @@ def _path_figure(run: Run, phases: list[str], x_range, t_tick: np.ndarray):
         c, half = math.radians(arc["center_deg"]), math.radians(arc["width_deg"]) / 2
         b = np.linspace(c - half, c + half, 61)
         p.line(r * np.cos(b), r * np.sin(b), color=arc.get("color", "red"), line_width=8)
-    from ..worlds.pybullet.spec import BumperField
+    from ..worlds.spec import BumperField
 
     for field in arena.get("bumpers", []):
         bf = BumperField(**field)

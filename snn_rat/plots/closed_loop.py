@@ -10,7 +10,7 @@ from matplotlib.patches import Polygon
 
 from ..analysis.behaviour import first_scored_onset_s, onsets
 from ..results.store import Run
-from ..worlds.pybullet.spec import ArenaSpec
+from ..worlds.spec import ArenaSpec
 from .common import save_all
 from .world import color_rgb, draw_arena, run_arena, vibration_threshold
 

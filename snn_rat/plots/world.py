@@ -19,7 +19,7 @@ from matplotlib.patches import Polygon  # noqa: E402
 
 from ..core.config import build  # noqa: E402
 from ..results.store import Run  # noqa: E402
-from ..worlds.pybullet.spec import COLORS_RGBA, ArenaSpec  # noqa: E402
+from ..worlds.spec import COLORS_RGBA, ArenaSpec  # noqa: E402
 
 
 def run_arena(run: Run) -> ArenaSpec:

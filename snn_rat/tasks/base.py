@@ -18,7 +18,7 @@ def load_world_files(exp, overrides: tuple[str, ...] = ()):
     """The arena, robot (with its URDF path) and bindings an experiment names, with its own
     ``set`` and then ``overrides`` applied: ``(arena, robot, urdf, bindings)``."""
     from ..interface.bindings import load_bindings
-    from ..worlds.pybullet.spec import load_arena, load_robot
+    from ..worlds.spec import load_arena, load_robot
 
     ov = tuple(exp.set) + tuple(overrides)
     arena = load_arena(exp.arena, ov)

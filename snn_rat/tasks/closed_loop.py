@@ -37,6 +37,7 @@ from ..core.config import ConfigError, to_dict
 from ..core.timebase import is_multiple
 from ..results import store
 from ..results.schema import SENSOR_STREAMS, Stream, streams_for
+from ..worlds import WORLDS
 from .base import Task, load_world_files
 
 KINDS = ("closed_loop", "associative_learning")
@@ -104,6 +105,7 @@ class ClosedLoopExperiment:
     seed: int = 0
     arena: str = "open_field"
     robot: str = "rat_bot"
+    world: str = "pybullet"            # the world engine (snn_rat.worlds.WORLDS)
     circuit: str = "associative"
     bindings: str = "associative"      # experiments/bindings/<name>.toml: sensors -> neurons -> actuators
     circuit_backend: str = "brian2"    # the neural simulator: "brian2" (float) or "fixed_point" (chip integers, from NIR)
@@ -123,6 +125,7 @@ class ClosedLoopExperiment:
         check.that(self.localisation in LOCALISATION_MODES, "localisation",
                    f"must be one of {LOCALISATION_MODES} (got {self.localisation!r})")
         check.that(self.seed >= 0, "seed", f"must be >= 0 (got {self.seed})")
+        check.that(self.world in WORLDS, "world", f"must be one of {tuple(sorted(WORLDS))} (got {self.world!r})")
         check.that(self.circuit_backend in BACKENDS, "circuit_backend",
                    f"must be one of {tuple(sorted(BACKENDS))} (got {self.circuit_backend!r})")
         check.that(self.fixed_point.preset == "custom" or self.circuit_backend == "fixed_point",
@@ -262,13 +265,13 @@ def make_loop(exp: ClosedLoopExperiment, seed: int = 0, overrides: tuple[str, ..
     from ..loop import ClosedLoop
     from ..perception.localisation import ArenaMap, Localiser
     from ..perception.percept import Perception
-    from ..worlds.pybullet.factory import make_world
-    from ..worlds.pybullet.spec import link_offset_m
+    from ..worlds import make_world
+    from ..worlds.spec import link_offset_m
 
     f = files or resolve_files(exp, overrides)
     circuit, bindings = f.circuit, f.bindings
     T = f.robot.physics.control_period_s
-    world = make_world(f.arena, f.robot, f.urdf, parallel=exp.parallel if parallel is None else parallel,
+    world = make_world(exp.world, f.arena, f.robot, f.urdf, parallel=exp.parallel if parallel is None else parallel,
                        gui=exp.gui)
     try:
         backend = make_backend_for(exp, circuit, seed, T, nir_path)

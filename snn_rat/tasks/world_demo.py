@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..core.config import to_dict
+from ..worlds import WORLDS
 from ..worlds.observation import Observation, StepInfo, wrap_angle
 from .base import Task, load_world_files
 
@@ -53,6 +54,7 @@ class WorldDemoExperiment:
     seed: int = 0
     arena: str = "open_field"
     robot: str = "rat_bot"
+    world: str = "pybullet"            # the world engine (snn_rat.worlds.WORLDS), run in this process
     bindings: str = "associative"
     set: tuple[str, ...] = ()
     gui: bool = False
@@ -61,6 +63,7 @@ class WorldDemoExperiment:
     def validate(self, check) -> None:
         check.that(self.kind == KIND, "kind", f"must be {KIND!r} for this experiment")
         check.that(self.seed >= 0, "seed", f"must be >= 0 (got {self.seed})")
+        check.that(self.world in WORLDS, "world", f"must be one of {tuple(sorted(WORLDS))} (got {self.world!r})")
 
 
 def _sector_min(obs: Observation, center_rad: float, half_width_rad: float) -> float:
@@ -243,7 +246,7 @@ def run(exp: WorldDemoExperiment, seed: int, run_dir, progress=None, overrides: 
         stop=None) -> None:
     """Drive the script and save ``world.npz``, ``summary.json`` and the resolved files."""
     from ..results import store
-    from ..worlds.pybullet.world import World
+    from ..worlds import make_world
 
     arena, robot, urdf, bindings = load_world_files(exp, overrides)
     cfg = store.read_json(run_dir / "config.json")
@@ -251,7 +254,7 @@ def run(exp: WorldDemoExperiment, seed: int, run_dir, progress=None, overrides: 
     store.write_json(run_dir / "config.json", cfg)
     colors = tuple(dict.fromkeys(a.color for a in arena.arcs))
     wall0 = time.perf_counter()
-    with World(arena, robot, urdf=urdf, gui=exp.gui) as world:
+    with make_world(exp.world, arena, robot, urdf, parallel=False, gui=exp.gui) as world:
         data = run_world_demo(world, seed, exp.script, colors=colors, stop=stop)
     wall = time.perf_counter() - wall0
     summary = demo_summary(data, vibration_threshold(bindings))

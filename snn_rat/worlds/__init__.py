@@ -1,9 +1,37 @@
-"""Worlds: the World protocol, the observation types, ``check_world``, and the pybullet
-world in :mod:`snn_rat.worlds.pybullet`.  This package's top level imports no simulator."""
+"""Worlds: the World protocol, the observation types, ``check_world``, the engine-free
+description of the arena and the robot (:mod:`snn_rat.worlds.spec`), and the registry of
+world engines.  This package's top level imports no engine.
+
+A world engine lives in its own folder (``worlds/<engine>/``) and registers one line in
+:data:`WORLDS`: the dotted path of a factory ``make_world(arena, robot, urdf, **options)``
+that turns the specs into its own bodies and returns an object that follows the World
+protocol (:func:`check_world`).  An experiment names its engine with ``world = "<engine>"``
+(default ``"pybullet"``); only :func:`make_world` imports the engine's module.
+"""
+
+from __future__ import annotations
+
+import importlib
 
 from .check import check_world
 from .observation import CameraFrame, ImuReading, LidarScan, Observation, Pose, StepInfo, vibration, wrap_angle
 from .protocol import WorldProtocol
 
-__all__ = ["CameraFrame", "ImuReading", "LidarScan", "Observation", "Pose", "StepInfo", "WorldProtocol",
-           "check_world", "vibration", "wrap_angle"]
+# engine name -> "module:factory"
+WORLDS = {"pybullet": "snn_rat.worlds.pybullet.factory:make_world"}
+DEFAULT_WORLD = "pybullet"
+
+
+def make_world(engine: str, arena, robot, urdf, **options):
+    """The world of engine ``engine`` (a key of :data:`WORLDS`) for ``arena`` and ``robot``;
+    ``options`` go to the engine's factory (pybullet: ``parallel``, ``gui``)."""
+    try:
+        target = WORLDS[engine]
+    except KeyError:
+        raise ValueError(f"unknown world engine {engine!r}; known: {', '.join(sorted(WORLDS))}") from None
+    module, _, name = target.partition(":")
+    return getattr(importlib.import_module(module), name)(arena, robot, urdf, **options)
+
+
+__all__ = ["CameraFrame", "DEFAULT_WORLD", "ImuReading", "LidarScan", "Observation", "Pose", "StepInfo", "WORLDS",
+           "WorldProtocol", "check_world", "make_world", "vibration", "wrap_angle"]

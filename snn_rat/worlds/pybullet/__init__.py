@@ -1,16 +1,15 @@
-"""The pybullet world: bodies, sensors, and the separate-process world.
+"""The pybullet world engine: bodies, sensors, and the separate-process world, built from
+the engine-free specs of :mod:`snn_rat.worlds.spec`; registered in
+:data:`snn_rat.worlds.WORLDS` as ``"pybullet"`` (its factory: :func:`.factory.make_world`).
 
-Lazy exports, so that ``snn_rat.worlds.pybullet.spec`` (pure data) loads without pybullet.
+Lazy exports, so that importing this package does not load pybullet.
 """
 
 from __future__ import annotations
 
 import importlib
 
-_EXPORTS = {
-    "World": ".world", "RemoteWorld": ".remote", "make_world": ".factory",
-    "ArenaSpec": ".spec", "RobotSpec": ".spec", "load_arena": ".spec", "load_robot": ".spec",
-}
+_EXPORTS = {"World": ".world", "RemoteWorld": ".remote", "make_world": ".factory"}
 
 __all__ = sorted(_EXPORTS)
 

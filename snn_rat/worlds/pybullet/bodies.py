@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pybullet as pb
 
-from .spec import COLORS_RGBA, ArenaSpec, RobotSpec
+from ..spec import COLORS_RGBA, ArenaSpec, RobotSpec
 
 
 @dataclass

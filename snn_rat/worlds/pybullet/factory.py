@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .spec import ArenaSpec, RobotSpec
+from ..spec import ArenaSpec, RobotSpec
 
 
 def make_world(arena: ArenaSpec, robot: RobotSpec, urdf: Path, *, parallel: bool = True, gui: bool = False):

@@ -37,7 +37,7 @@ from multiprocessing.connection import Connection
 from pathlib import Path
 
 from ..observation import Observation, StepInfo
-from .spec import ArenaSpec, RobotSpec
+from ..spec import ArenaSpec, RobotSpec
 
 _PACKAGE_ROOT = str(Path(__file__).resolve().parents[3])  # the folder holding snn_rat/
 WATCHDOG_S = 0.25

@@ -15,7 +15,7 @@ import pybullet as pb
 
 from ..observation import CameraFrame, ImuReading, LidarScan, Pose, vibration, wrap_angle
 from .bodies import RobotBody, link_pose
-from .spec import CameraSpec, ImuSpec, LidarSpec, OdometrySpec, RobotSpec
+from ..spec import CameraSpec, ImuSpec, LidarSpec, OdometrySpec, RobotSpec
 
 # --------------------------------------------------------------------------- LiDAR
 

@@ -29,7 +29,7 @@ from ...core.timebase import ratio
 from ..observation import Observation, Pose, StepInfo, wrap_angle
 from .bodies import ArenaBodies, RobotBody, build_arena, hide_cues, link_pose, load_robot_body
 from .sensors import Camera, Imu, Lidar, Odometry
-from .spec import ArenaSpec, RobotSpec, load_arena, load_robot
+from ..spec import ArenaSpec, RobotSpec, load_arena, load_robot
 
 RESET_OPTIONS = ("bumpers", "start", "cue_offset_deg", "cues_off_at_s")
 

@@ -1,7 +1,8 @@
 """What the world is, as data: the arena and the robot with its sensors.
 
-Pure dataclasses (no pybullet): :func:`load_arena` and :func:`load_robot` read the TOML
-files in ``sim/`` strictly (see :mod:`snn_rat.config`).  Lengths are in metres, angles in
+Engine-free dataclasses, which every world engine turns into its own bodies (no engine is
+imported here): :func:`load_arena` and :func:`load_robot` read the TOML
+files in ``sim/`` strictly (see :mod:`snn_rat.core.config`).  Lengths are in metres, angles in
 the files in degrees (``*_deg``), times in seconds, speeds in m/s.
 
 Arena frame: origin at the centre of the floor, z up; a bearing of 0 deg points along +x
@@ -17,12 +18,12 @@ from typing import Iterable
 
 import numpy as np
 
-from ...core.config import Check, ConfigError, apply_overrides, build, load_toml
-from ...core.resources import resolve
-from ...core.timebase import is_multiple
+from ..core.config import Check, ConfigError, apply_overrides, build, load_toml
+from ..core.resources import resolve
+from ..core.timebase import is_multiple
 
 # Colours the arena may use, as RGBA for the renderer.  Colour *detection* thresholds live
-# in :mod:`snn_rat.world.color` (HSV); the two tables share these names.
+# in :mod:`snn_rat.perception.color` (HSV); the two tables share these names.
 COLORS_RGBA: dict[str, tuple[float, float, float, float]] = {
     "red": (0.85, 0.08, 0.08, 1.0),
     "green": (0.10, 0.65, 0.15, 1.0),
