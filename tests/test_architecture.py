@@ -104,6 +104,59 @@ def test_the_world_registry_builds_its_engines_and_refuses_an_unknown_one():
         load_experiment("associative_learning", ("world=nowhere",))
 
 
+def _module_graph() -> dict[str, set[str]]:
+    """Every module of the package -> the package modules it imports (anywhere in it); an
+    import of a module's own package (``from . import X`` in a child) is left out."""
+    mods = {}
+    for path in PKG.rglob("*.py"):
+        rel = path.relative_to(PKG).with_suffix("")
+        parts = list(rel.parts[:-1]) if rel.name == "__init__" else list(rel.parts)
+        mods[".".join(parts)] = path
+    graph = {}
+    for name, path in mods.items():
+        out = set()
+        for mod, names in _imports(path):
+            for cand in [".".join(mod + [n]) for n in names] + [".".join(mod)]:
+                if cand in mods:
+                    out.add(cand)
+                    break
+        graph[name] = {m for m in out if m != name and not (name.startswith(m + ".") or m == "")}
+    return graph
+
+
+def test_the_package_has_no_import_cycle():
+    graph = _module_graph()
+    state, cycles = {}, []
+
+    def visit(node, stack):
+        state[node] = "open"
+        for nxt in sorted(graph.get(node, ())):
+            if state.get(nxt) == "open":
+                cycles.append(stack[stack.index(nxt):] + [nxt])
+            elif nxt not in state:
+                visit(nxt, stack + [nxt])
+        state[node] = "done"
+
+    for node in sorted(graph):
+        if node not in state:
+            visit(node, [node])
+    assert not cycles, [" -> ".join(c) for c in cycles]
+
+
+def test_only_the_backends_package_imports_a_backend_module():
+    """Tasks, the loop, exporters, figures and the sweep reach a backend only through
+    ``snn_rat.backends`` (its registry, ``make_backend``, the protocol), never a backend's
+    own module, so a new backend is one module and one line in ``BACKENDS``."""
+    from snn_rat.backends import BACKENDS
+
+    graph = _module_graph()
+    backend_modules = {m for m in graph if m.startswith("backends.")}
+    assert {t.split(":")[0].removeprefix("snn_rat.") for t in BACKENDS.values()} <= backend_modules
+    bad = [f"{m} imports {t}" for m, targets in graph.items() if not m.startswith("backends")
+           for t in targets & backend_modules]
+    assert not bad, bad
+
+
 def test_no_private_name_is_imported_across_modules():
     bad = [f"{p.relative_to(PKG)}: {'.'.join(m)}.{n}" for p in PKG.rglob("*.py")
            for m, names in _imports(p) for n in names if n.startswith("_") and not n.startswith("__")]

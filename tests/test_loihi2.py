@@ -186,3 +186,19 @@ def test_the_closed_loop_backend_keeps_the_protocol_and_its_weights():
     backend.reset(w)
     backend.run(1.0, tick=lambda t: backend.stop() if t >= 0.2 else None)
     assert backend.t == pytest.approx(0.201)
+
+
+def test_loihi2_is_a_backend_of_its_own_named_directly_or_by_the_preset():
+    from snn_rat.backends import BACKENDS, resolve_backend
+    from snn_rat.backends.loihi2 import Loihi2Backend
+    from snn_rat.core.config import ConfigError
+    from snn_rat.experiment import load_experiment
+    from snn_rat.tasks.closed_loop import make_backend_for
+
+    assert BACKENDS["loihi2"] == "snn_rat.backends.loihi2:Loihi2Backend"
+    exp = load_experiment("associative_learning", ("circuit_backend=loihi2",))[0]
+    assert resolve_backend(exp.circuit_backend, exp.fixed_point) == "loihi2"
+    backend = make_backend_for(exp, load_circuit("associative"), seed=0, tick_period_s=0.05)
+    assert isinstance(backend, Loihi2Backend) and backend.fmt.preset == "loihi2"
+    with pytest.raises(ConfigError, match="loihi2 backend does not use"):
+        load_experiment("associative_learning", ("circuit_backend=loihi2", "fixed_point.weight_bits=8"))

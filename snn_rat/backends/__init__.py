@@ -11,9 +11,16 @@ full state (membranes, traces, weights) as arrays.  ``run`` returns the phase's 
 (the loop's stop at the end of a tick); a ``run`` that ends early for any other reason
 raises :class:`KeyboardInterrupt`, so a cut phase is never taken for a whole one.
 
-Backends: ``brian2`` (:mod:`snn_rat.backends.brian2`, the only module importing brian2);
-``fixed_point`` (:mod:`snn_rat.backends.fixed_point`: the circuit of a NIR file in a
-neuromorphic chip's integer arithmetic, learning included).
+Backends, registered in :data:`BACKENDS` (name -> ``"module:class"``) and built only by
+:func:`make_backend`: ``brian2`` (:mod:`snn_rat.backends.brian2`, the only module
+importing brian2); ``fixed_point`` (:mod:`snn_rat.backends.fixed_point`: the circuit of a
+NIR file in a neuromorphic chip's integer arithmetic, learning included, its format the
+experiment's ``[fixed_point]`` table, :class:`FixedPointFormat`); ``loihi2``
+(:mod:`snn_rat.backends.loihi2`: the same in the arithmetic of Lava's fixed-point
+process models).  An experiment names one with ``circuit_backend``; ``fixed_point`` with
+``fixed_point.preset = "loihi2"`` is the ``loihi2`` backend.  Adding a backend is one
+module here and one line in :data:`BACKENDS`; nothing outside this package imports a
+backend's module (``tests/test_architecture.py``).
 """
 
 from __future__ import annotations
@@ -25,7 +32,10 @@ from typing import Callable, Protocol, runtime_checkable
 import numpy as np
 
 BACKENDS = {"brian2": "snn_rat.backends.brian2:Brian2Backend",
-            "fixed_point": "snn_rat.backends.fixed_point:FixedPointBackend"}
+            "fixed_point": "snn_rat.backends.fixed_point:FixedPointBackend",
+            "loihi2": "snn_rat.backends.loihi2:Loihi2Backend"}
+# backends built from the circuit's NIR file (graph=), with a format (fmt=) and a seed
+FROM_NIR = ("fixed_point", "loihi2")
 
 
 @dataclass
@@ -59,11 +69,30 @@ class Backend(Protocol):
     def stop(self) -> None: ...
 
 
+def resolve_backend(name: str, fmt=None) -> str:
+    """The registered backend an experiment's ``circuit_backend`` and ``[fixed_point]``
+    format name: ``fixed_point`` with the ``loihi2`` preset is ``loihi2``."""
+    if name == "fixed_point" and getattr(fmt, "preset", None) == "loihi2":
+        return "loihi2"
+    return name
+
+
 def make_backend(name: str, spec, *, dt_s: float | None = None, **options) -> Backend:
-    """Build backend ``name`` (a key of :data:`BACKENDS`) for ``spec``."""
+    """Build backend ``name`` (a key of :data:`BACKENDS`, after :func:`resolve_backend`
+    with ``options["fmt"]``) for ``spec``; ``options`` go to its constructor (the
+    :data:`FROM_NIR` backends: ``graph``, ``fmt``, ``seed``, ``tick_period_s``)."""
+    name = resolve_backend(name, options.get("fmt"))
     try:
         target = BACKENDS[name]
     except KeyError:
         raise ValueError(f"unknown backend {name!r}; known: {', '.join(sorted(BACKENDS))}") from None
     module, _, cls = target.partition(":")
     return getattr(importlib.import_module(module), cls)(spec, dt_s=dt_s, **options)
+
+
+def __getattr__(name):
+    # the [fixed_point] table's dataclass, for the experiment's schema, without importing
+    # the backend's module before it is asked for
+    if name in ("FixedPointFormat", "WIDE"):
+        return getattr(importlib.import_module(".fixed_point", __name__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

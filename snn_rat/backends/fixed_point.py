@@ -61,7 +61,8 @@ probability.  Then ``m <- clip(m + dm, m_min, m_max)`` from ``w_min``, ``w_max``
 
 Same seed, same integers: the only randomness is the backend's own stream.
 
-With ``preset = "loihi2"`` the backend is :class:`snn_rat.backends.loihi2.Loihi2Backend`: the
+With ``preset = "loihi2"``, :func:`snn_rat.backends.make_backend` builds the ``loihi2``
+backend (:class:`snn_rat.backends.loihi2.Loihi2Backend`) instead: the
 circuit in the arithmetic of Lava's fixed-point process models (Loihi 2), whose widths are
 fixed.
 """
@@ -279,13 +280,6 @@ class FixedPointBackend:
     """The :class:`~snn_rat.backends.Backend` protocol over the integer circuit of a NIR
     graph (see the module).  ``graph``: a ``nir.NIRGraph`` or the path of a NIR file;
     ``spec`` (optional) must name the same neurons; ``seed`` seeds the rounding stream."""
-
-    def __new__(cls, *args, fmt: FixedPointFormat | None = None, **kwargs):
-        if cls is FixedPointBackend and fmt is not None and fmt.preset == "loihi2":
-            from .loihi2 import Loihi2Backend
-
-            return super().__new__(Loihi2Backend)
-        return super().__new__(cls)
 
     def __init__(self, spec=None, *, graph=None, dt_s: float | None = None, tick_period_s: float = 0.05,
                  fmt: FixedPointFormat | None = None, seed: int = 0):

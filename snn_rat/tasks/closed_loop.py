@@ -19,14 +19,13 @@ from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from ..analysis.behaviour import distance_to_arc, first_scored_onset_s, onsets, zone_entries
 from ..analysis.localisation import error_summary, pose_errors
-from ..backends import BACKENDS
-from ..backends.fixed_point import FixedPointFormat
+from ..backends import BACKENDS, FROM_NIR, FixedPointFormat
 from ..control.behaviour import BehaviourSpec, check_causes
 from ..interface.encoder import place_grid_inputs
 from ..model.quantize import MAX_BITS, MIN_BITS
@@ -108,7 +107,10 @@ class ClosedLoopExperiment:
     world: str = "pybullet"            # the world engine (snn_rat.worlds.WORLDS)
     circuit: str = "associative"
     bindings: str = "associative"      # experiments/bindings/<name>.toml: sensors -> neurons -> actuators
-    circuit_backend: str = "brian2"    # the neural simulator: "brian2" (float) or "fixed_point" (chip integers, from NIR)
+    # the neural simulator (snn_rat.backends.BACKENDS): "brian2" (float), "fixed_point" (chip
+    # integers, from NIR) or "loihi2" (Lava's fixed-point arithmetic, from NIR; also
+    # "fixed_point" with fixed_point.preset = "loihi2")
+    circuit_backend: str = "brian2"
     fixed_point: FixedPointFormat = field(default_factory=FixedPointFormat)  # its format, for "fixed_point"
     set: tuple[str, ...] = ()          # overrides of the arena, robot, circuit and bindings files
     dt_s: float | None = None          # neural time step; the circuit file's by default
@@ -128,7 +130,10 @@ class ClosedLoopExperiment:
         check.that(self.world in WORLDS, "world", f"must be one of {tuple(sorted(WORLDS))} (got {self.world!r})")
         check.that(self.circuit_backend in BACKENDS, "circuit_backend",
                    f"must be one of {tuple(sorted(BACKENDS))} (got {self.circuit_backend!r})")
-        check.that(self.fixed_point.preset == "custom" or self.circuit_backend == "fixed_point",
+        check.that(self.circuit_backend != "loihi2" or self.fixed_point.preset == "loihi2"
+                   or self.fixed_point == FixedPointFormat(), "fixed_point",
+                   "sets widths the loihi2 backend does not use (Lava's are fixed): remove them")
+        check.that(self.fixed_point.preset == "custom" or self.circuit_backend in FROM_NIR,
                    "fixed_point.preset", f"= {self.fixed_point.preset!r} needs circuit_backend = \"fixed_point\" "
                    f"(got {self.circuit_backend!r})")
         check.that(len(self.phases) > 0, "phases", "must define at least one phase")
@@ -247,11 +252,14 @@ def make_backend_for(exp: ClosedLoopExperiment, circuit, seed: int, tick_period_
     temporary file by default, and read back), its rounding stream seeded by ``seed``."""
     from ..backends import make_backend
 
-    if exp.circuit_backend == "fixed_point":
+    if exp.circuit_backend in FROM_NIR:
         from ..export.nir import roundtrip
 
-        return make_backend("fixed_point", circuit, dt_s=exp.dt_s, tick_period_s=tick_period_s,
-                            graph=roundtrip(circuit, nir_path), fmt=exp.fixed_point, seed=seed)
+        fmt = exp.fixed_point
+        if exp.circuit_backend == "loihi2" and fmt.preset == "custom":
+            fmt = replace(fmt, preset="loihi2")
+        return make_backend(exp.circuit_backend, circuit, dt_s=exp.dt_s, tick_period_s=tick_period_s,
+                            graph=roundtrip(circuit, nir_path), fmt=fmt, seed=seed)
     return make_backend(exp.circuit_backend, circuit, dt_s=exp.dt_s, tick_period_s=tick_period_s)
 
 
@@ -403,7 +411,7 @@ def run(exp: ClosedLoopExperiment, seed: int, run_dir, progress=None, overrides:
     """
     from ..loop import Interrupted, PhaseFailed
 
-    nir_path = run_dir / "circuit.nir" if exp.circuit_backend == "fixed_point" else None
+    nir_path = run_dir / "circuit.nir" if exp.circuit_backend in FROM_NIR else None
     loop, f = make_loop(exp, seed, overrides, nir_path=nir_path)
     records, events, learned = [], [], None
     try:
