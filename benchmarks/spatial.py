@@ -14,7 +14,7 @@ import time
 
 import numpy as np
 
-from snn_rat import seeding
+from snn_rat.core import seeding
 from snn_rat.analysis import grid_stats, ideal_rate_map, square_edges
 from snn_rat.spatial import GridCell, RandomWalkSpec, place_cell_at, random_walk
 
