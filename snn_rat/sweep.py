@@ -57,7 +57,7 @@ from pathlib import Path
 import numpy as np
 
 from .core.config import ConfigError, to_dict
-from .results import store
+from .results import atomic_write, store
 
 MARKER = ".snn-rat-sweep"
 LOCK = ".sweep.lock"
@@ -294,7 +294,7 @@ def write_results_csv(path: Path, rows: list[Row], vary_keys: list[str], out: Pa
         w.writerow([r.spec.point, r.spec.label, *values.values(), r.spec.seed, r.status,
                     os.path.relpath(r.spec.folder, Path(out).resolve()), *[_cell(r.values.get(c)) for c in cols]])
     text = buf.getvalue()
-    store._atomic_write(path, lambda fh: fh.write(text.encode("utf-8")))
+    atomic_write(path, lambda fh: fh.write(text.encode("utf-8")))
 
 
 def _point_values(spec: RunSpec, keys: list[str]) -> list[str]:
@@ -520,9 +520,9 @@ def prepare_worker():
     """Run on each worker before its first task, in the worker's main thread: import
     Brian2 there (it installs its SIGINT handler at import, which only the main thread
     may do; tasks run in a worker thread)."""
-    from .backends.brian2 import Brian2Backend  # imports Brian2 itself
+    from .backends import prepare_worker as prepare
 
-    return Brian2Backend
+    prepare()
 
 
 def _plugin():

@@ -298,7 +298,7 @@ def test_run_json_records_a_failure_on_a_full_disk(tmp_path, monkeypatch):
     def no_space(path, write):
         raise OSError(errno.ENOSPC, "No space left on device", str(path))
 
-    monkeypatch.setattr(store, "_atomic_write", no_space)
+    monkeypatch.setattr(store, "atomic_write", no_space)
     store.mark(out, "failed", error="x" * 200, traceback="y" * 20000)
     info = json.loads((out / store.RUN_FILE).read_text())
     assert info["status"] == "failed" and info["error"] == "x" * 200 and "traceback" not in info

@@ -14,6 +14,11 @@ raises :class:`KeyboardInterrupt`, so a cut phase is never taken for a whole one
 Backends: ``brian2`` (:mod:`snn_rat.backends.brian2`, the only module importing brian2);
 ``fixed_point`` (:mod:`snn_rat.backends.fixed_point`: the circuit of a NIR file in a
 neuromorphic chip's integer arithmetic, learning included).
+
+A process that runs backends in a thread other than its main one (a Dask worker runs its
+tasks in a worker thread) calls :func:`prepare_worker` in its main thread first: some
+simulators must be imported there (Brian2 installs a SIGINT handler at import, which
+only the main thread may do).
 """
 
 from __future__ import annotations
@@ -26,6 +31,8 @@ import numpy as np
 
 BACKENDS = {"brian2": "snn_rat.backends.brian2:Brian2Backend",
             "fixed_point": "snn_rat.backends.fixed_point:FixedPointBackend"}
+# backend modules to import in a process's main thread before a run in another thread
+MAIN_THREAD_IMPORTS = ("snn_rat.backends.brian2",)
 
 
 @dataclass
@@ -67,3 +74,11 @@ def make_backend(name: str, spec, *, dt_s: float | None = None, **options) -> Ba
         raise ValueError(f"unknown backend {name!r}; known: {', '.join(sorted(BACKENDS))}") from None
     module, _, cls = target.partition(":")
     return getattr(importlib.import_module(module), cls)(spec, dt_s=dt_s, **options)
+
+
+def prepare_worker() -> None:
+    """Import, in the calling thread (a worker process's main thread, before its first
+    task), every backend module that must be imported there (:data:`MAIN_THREAD_IMPORTS`:
+    Brian2 installs its SIGINT handler at import, which only the main thread may do)."""
+    for module in MAIN_THREAD_IMPORTS:
+        importlib.import_module(module)

@@ -69,9 +69,10 @@ def file_mode() -> int:
     return 0o666 & ~_umask()
 
 
-def _atomic_write(path: Path, write) -> None:
-    """Write ``path`` through a temporary file; an ``OSError`` (no space, no permission,
-    a file-size limit) names ``path`` and leaves the old file, if any, as it was."""
+def atomic_write(path: Path, write) -> None:
+    """Write ``path`` through a temporary file in its folder (``write(fh)`` fills the
+    binary file), then ``os.replace``; an ``OSError`` (no space, no permission, a
+    file-size limit) names ``path`` and leaves the old file, if any, as it was."""
     path.parent.mkdir(parents=True, exist_ok=True)
     try:
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
@@ -105,7 +106,7 @@ def _json_default(obj: Any):
 
 def write_json(path: Path, data: Any) -> None:
     text = json.dumps(data, indent=2, default=_json_default, allow_nan=True) + "\n"
-    _atomic_write(Path(path), lambda fh: fh.write(text.encode("utf-8")))
+    atomic_write(Path(path), lambda fh: fh.write(text.encode("utf-8")))
 
 
 def _savez(fh, arrays: dict[str, np.ndarray]) -> None:
@@ -121,7 +122,7 @@ def _savez(fh, arrays: dict[str, np.ndarray]) -> None:
 
 
 def write_arrays(path: Path, arrays: dict[str, np.ndarray]) -> None:
-    _atomic_write(Path(path), lambda fh: _savez(fh, arrays))
+    atomic_write(Path(path), lambda fh: _savez(fh, arrays))
 
 
 def _run_file_text(info: dict) -> bytes:
@@ -135,7 +136,7 @@ def _write_run_file(run_dir: Path, info: dict) -> None:
     path = Path(run_dir) / RUN_FILE
     data = _run_file_text(info)
     try:
-        _atomic_write(path, lambda fh: fh.write(data))
+        atomic_write(path, lambda fh: fh.write(data))
     except OSError as exc:
         if exc.errno not in (errno.ENOSPC, errno.EDQUOT, errno.EFBIG) or not path.exists():
             raise
