@@ -130,8 +130,8 @@ def cmd_view(args) -> int:
 
 
 def cmd_sweep(args) -> int:
-    """``snn-rat sweep`` (and its alias ``seeds``): see :mod:`snn_rat.sweep`."""
-    from .sweep import main_log, parse_seeds, parse_vary, summary_lines, sweep
+    """``snn-rat sweep`` (and its alias ``seeds``): see :mod:`snn_rat.sweeps`."""
+    from .sweeps import main_log, parse_seeds, parse_vary, summary_lines, sweep
 
     seeds = parse_seeds(args.seeds)
     vary = parse_vary(getattr(args, "vary", None))
@@ -275,7 +275,7 @@ def main(argv: list[str] | None = None) -> int:
     from .experiment import FiguresFailed, RunFailed, RunInterrupted
     from .export.common import OutputError
     from .results.store import RunError
-    from .sweep import SweepInterrupted
+    from .sweeps import SweepInterrupted
 
     parser = build_parser()
     args, extra = parser.parse_known_args(argv)

@@ -21,7 +21,7 @@ LAYERS = {
     "model": 1, "spatial": 1, "analysis": 1,
     "interface": 2, "worlds": 2, "perception": 2, "control": 2, "results": 2,
     "backends": 3, "loop": 4, "export": 4, "plots": 4,
-    "tasks": 5, "experiment": 6, "sweep": 6, "cli": 7, "progress": 7, "__init__": 7, "__main__": 8,
+    "tasks": 5, "experiment": 6, "sweeps": 6, "cli": 7, "progress": 7, "__init__": 7, "__main__": 8,
 }
 
 
@@ -158,3 +158,27 @@ def test_two_colour_neurons_both_plastic_onto_motion_run_from_data_alone(tmp_pat
     # frozen in the test, starting where training left both (after its last tick)
     assert np.all(test == test[0]) and test[0].tolist() == [end["color_red->motion"], end["color_blue->motion"]]
     assert np.allclose(test[0], w[-1], atol=0.05)
+
+
+def test_the_sweeps_package_names_no_backend_module():
+    """Sweeps reach the backends only through ``snn_rat.backends`` (``prepare_worker``)."""
+    bad = [f"{p.relative_to(PKG)} imports {'.'.join(m)}" for p in (PKG / "sweeps").rglob("*.py")
+           for m, names in _imports(p) if m[:1] == ["backends"] and len(m) > 1]
+    assert not bad, bad
+
+
+def _functions(tree):
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            yield node
+
+
+def test_sweeps_modules_and_functions_stay_short():
+    long = []
+    for path in (PKG / "sweeps").rglob("*.py"):
+        text = path.read_text()
+        if text.count("\n") > 400:
+            long.append(f"{path.name}: {text.count(chr(10))} lines")
+        long += [f"{path.name}:{f.name}: {f.end_lineno - f.lineno + 1} lines"
+                 for f in _functions(ast.parse(text)) if f.end_lineno - f.lineno + 1 > 60]
+    assert not long, long

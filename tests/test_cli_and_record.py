@@ -101,7 +101,7 @@ def test_atomic_write_leaves_no_temp_files(tmp_path):
 
 def test_seed_lists_and_a_sweep_refuses_a_used_folder(tmp_path, capsys):
     from snn_rat.core.config import ConfigError
-    from snn_rat.sweep import parse_seeds
+    from snn_rat.sweeps import parse_seeds
 
     assert parse_seeds("0-4") == [0, 1, 2, 3, 4]
     assert parse_seeds("0,2,5") == [0, 2, 5]

@@ -1,4 +1,4 @@
-"""Sweeps (snn_rat.sweep): the grid, the results, and the faults a sweep must survive: a
+"""Sweeps (snn_rat.sweeps): the grid, the results, and the faults a sweep must survive: a
 worker killed mid-run, Ctrl-C, a rerun, a folder holding other runs."""
 
 import csv
@@ -13,7 +13,7 @@ import pytest
 
 from snn_rat.core.config import ConfigError
 from snn_rat.results import store
-from snn_rat.sweep import SweepError, flatten, grid, parse_vary, sweep
+from snn_rat.sweeps import SweepError, flatten, grid, parse_vary, sweep
 
 SHORT = ["--set", "phases.training.duration_s=6", "--set", "phases.test.duration_s=3",
          "--set", "phases.control.duration_s=3", "--set", "parallel=false"]

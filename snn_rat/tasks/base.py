@@ -45,7 +45,7 @@ class Task:
     files: tuple[str, ...] = ()
     check: Callable[..., Any] | None = None
     summary_lines: Callable[[Any], list[str]] = _no_lines
-    # for sweeps (snn_rat.sweep): the dotted summary keys printed first, from the resolved
+    # for sweeps (snn_rat.sweeps): the dotted summary keys printed first, from the resolved
     # experiment config; the phase pairs (a, b) compared seed by seed as a - b; the
     # figures drawn over a sweep's runs
     headline: Callable[[dict], list[str]] | None = None

@@ -689,6 +689,8 @@ def pairs(config: dict) -> list[tuple[str, str]]:
 
 
 def sweep_figures(out, points, rows, stats, headline_keys) -> list:
+    """Figures over a sweep's runs: :func:`snn_rat.sweeps.sweep` passes its folder, grid
+    points, results rows, per-point statistics and headline keys."""
     from ..plots.sweep import save_sweep_figures
 
     return save_sweep_figures(out, points, rows, stats, headline_keys)
