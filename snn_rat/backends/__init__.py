@@ -21,6 +21,11 @@ process models).  An experiment names one with ``circuit_backend``; ``fixed_poin
 ``fixed_point.preset = "loihi2"`` is the ``loihi2`` backend.  Adding a backend is one
 module here and one line in :data:`BACKENDS`; nothing outside this package imports a
 backend's module (``tests/test_architecture.py``).
+
+A process that runs backends in a thread other than its main one (a Dask worker runs its
+tasks in a worker thread) calls :func:`prepare_worker` in its main thread first: some
+simulators must be imported there (Brian2 installs a SIGINT handler at import, which
+only the main thread may do).
 """
 
 from __future__ import annotations
@@ -36,6 +41,8 @@ BACKENDS = {"brian2": "snn_rat.backends.brian2:Brian2Backend",
             "loihi2": "snn_rat.backends.loihi2:Loihi2Backend"}
 # backends built from the circuit's NIR file (graph=), with a format (fmt=) and a seed
 FROM_NIR = ("fixed_point", "loihi2")
+# backend modules to import in a process's main thread before a run in another thread
+MAIN_THREAD_IMPORTS = ("snn_rat.backends.brian2",)
 
 
 @dataclass
@@ -88,6 +95,14 @@ def make_backend(name: str, spec, *, dt_s: float | None = None, **options) -> Ba
         raise ValueError(f"unknown backend {name!r}; known: {', '.join(sorted(BACKENDS))}") from None
     module, _, cls = target.partition(":")
     return getattr(importlib.import_module(module), cls)(spec, dt_s=dt_s, **options)
+
+
+def prepare_worker() -> None:
+    """Import, in the calling thread (a worker process's main thread, before its first
+    task), every backend module that must be imported there (:data:`MAIN_THREAD_IMPORTS`:
+    Brian2 installs its SIGINT handler at import, which only the main thread may do)."""
+    for module in MAIN_THREAD_IMPORTS:
+        importlib.import_module(module)
 
 
 def __getattr__(name):
