@@ -98,7 +98,7 @@ def test_the_world_registry_builds_its_engines_and_refuses_an_unknown_one():
     for engine, target in WORLDS.items():
         module, _, name = target.partition(":")
         assert module.startswith(f"snn_rat.worlds.{engine}.") and name
-    with pytest.raises(ValueError, match="unknown world engine 'nowhere'; known: pybullet"):
+    with pytest.raises(ValueError, match="unknown world engine 'nowhere'; known: kinematic, pybullet"):
         make_world("nowhere", load_arena(), *load_robot())
     with pytest.raises(ConfigError, match="world"):
         load_experiment("associative_learning", ("world=nowhere",))

@@ -18,7 +18,8 @@ from .observation import CameraFrame, ImuReading, LidarScan, Observation, Pose, 
 from .protocol import WorldProtocol
 
 # engine name -> "module:factory"
-WORLDS = {"pybullet": "snn_rat.worlds.pybullet.factory:make_world"}
+WORLDS = {"pybullet": "snn_rat.worlds.pybullet.factory:make_world",
+          "kinematic": "snn_rat.worlds.kinematic.world:make_world"}
 DEFAULT_WORLD = "pybullet"
 
 
