@@ -4,6 +4,7 @@ import pytest
 
 from snn_rat.model.circuit import load_circuit
 from snn_rat.core.config import ConfigError
+from snn_rat.core.resources import resolve
 
 
 def test_bundled_circuit_has_its_sixteen_named_neurons():
@@ -41,7 +42,7 @@ def test_bad_circuit_values_name_the_file_and_the_key(override, key, words):
 
 
 def test_unknown_neuron_in_a_file(tmp_path):
-    src = (load_circuit.__globals__["resolve"]("associative", "circuits")).read_text()
+    src = resolve("associative", "circuits").read_text()
     bad = tmp_path / "bad.toml"
     bad.write_text(src.replace('pre = "vibration"', 'pre = "vibrissa"'))
     with pytest.raises(ConfigError, match=r"bad.toml: circuit.synapses\[9\].pre names no neuron \('vibrissa'"):

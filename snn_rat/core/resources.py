@@ -8,6 +8,7 @@ copies them from the repository, so there is one source of truth.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Iterable
 
 from .config import ConfigError
 
@@ -45,3 +46,19 @@ def resolve(name: str | Path, folder: str, suffix: str = ".toml") -> Path:
             return candidate
     available = sorted(p.stem for p in base.glob(f"*{suffix}")) if base.is_dir() else []
     raise ConfigError(str(name), "", f"file not found (bundled {folder}: {', '.join(available) or 'none'})")
+
+
+def load_spec(cls: type, name: str | Path, folder: str, namespace: str, overrides: Iterable[str] = ()):
+    """The one loader of the data files: ``(spec, path)`` for the file ``name`` (a path or
+    a bundled name in ``folder``, :func:`resolve`), read strictly as TOML, with the
+    ``--set NAMESPACE.KEY=VALUE`` overrides of ``namespace`` applied, built into the
+    dataclass ``cls`` and validated (:func:`snn_rat.core.config.build`); errors name the
+    file and the overrides that were applied."""
+    from .config import apply_overrides, build, load_toml
+
+    overrides = tuple(overrides)
+    path = resolve(name, folder)
+    raw = apply_overrides(load_toml(path), overrides, namespace, str(path))
+    used = [o for o in overrides if o.split("=", 1)[0].strip().startswith(namespace + ".")]
+    source = f"{path} (with --set {' --set '.join(used)})" if used else str(path)
+    return build(cls, raw, source, namespace), path

@@ -24,8 +24,7 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..core.config import apply_overrides, build, load_toml
-from ..core.resources import resolve
+from ..core.resources import load_spec
 from ..model.circuit import CircuitSpec
 
 CHANNELS = ("vibration", "color", "grid")
@@ -135,8 +134,4 @@ class Bindings:
 def load_bindings(name: str | Path, overrides: tuple[str, ...] = ()) -> Bindings:
     """Load a bindings file (a path or a name in ``experiments/bindings``) with
     ``--set bindings.KEY=VALUE`` overrides."""
-    path = resolve(name, "experiments/bindings")
-    raw = apply_overrides(load_toml(path), overrides, "bindings", str(path))
-    used = [o for o in overrides if o.split("=", 1)[0].strip().startswith("bindings.")]
-    source = f"{path} (with --set {' --set '.join(used)})" if used else str(path)
-    return build(Bindings, raw, source, "bindings")
+    return load_spec(Bindings, name, "experiments/bindings", "bindings", overrides)[0]

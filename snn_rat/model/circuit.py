@@ -22,8 +22,7 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..core.config import apply_overrides, build, load_toml
-from ..core.resources import resolve
+from ..core.resources import load_spec
 
 
 @dataclass(frozen=True)
@@ -212,8 +211,4 @@ def load_circuit(name: str | Path = "associative", overrides: tuple[str, ...] = 
 
     ``--set circuit.KEY=VALUE`` overrides apply (``circuit.plastic[0].eta=0.02``).
     """
-    path = resolve(name, "circuits")
-    raw = apply_overrides(load_toml(path), overrides, "circuit", str(path))
-    used = [o for o in overrides if o.split("=", 1)[0].strip().startswith("circuit.")]
-    source = f"{path} (with --set {' --set '.join(used)})" if used else str(path)
-    return build(CircuitSpec, raw, source, "circuit")
+    return load_spec(CircuitSpec, name, "circuits", "circuit", overrides)[0]

@@ -18,8 +18,8 @@ from typing import Iterable
 
 import numpy as np
 
-from ..core.config import Check, ConfigError, apply_overrides, build, load_toml
-from ..core.resources import resolve
+from ..core.config import Check, ConfigError
+from ..core.resources import load_spec
 from ..core.timebase import is_multiple
 
 # Colours the arena may use, as RGBA for the renderer.  Colour *detection* thresholds live
@@ -412,15 +412,9 @@ class RobotSpec:
 # --------------------------------------------------------------------------- loading
 
 
-def _load(cls, name: str | Path, folder: str, namespace: str, overrides: Iterable[str]):
-    path = resolve(name, folder)
-    raw = apply_overrides(load_toml(path), overrides, namespace, str(path))
-    return build(cls, raw, str(path), namespace), path
-
-
 def load_arena(name: str | Path = "open_field", overrides: Iterable[str] = ()) -> ArenaSpec:
     """Load an arena file (a path, or a name in ``sim/arenas``), with ``arena.*`` overrides."""
-    return _load(ArenaSpec, name, "sim/arenas", "arena", overrides)[0]
+    return load_spec(ArenaSpec, name, "sim/arenas", "arena", overrides)[0]
 
 
 def load_robot(name: str | Path = "rat_bot", overrides: Iterable[str] = ()) -> tuple[RobotSpec, Path]:
@@ -428,7 +422,7 @@ def load_robot(name: str | Path = "rat_bot", overrides: Iterable[str] = ()) -> t
 
     Returns the spec and the path of its URDF (resolved next to the robot file).
     """
-    spec, path = _load(RobotSpec, name, "sim/robots", "robot", overrides)
+    spec, path = load_spec(RobotSpec, name, "sim/robots", "robot", overrides)
     urdf = (path.parent / spec.urdf).resolve()
     if not urdf.is_file():
         raise ConfigError(str(path), "robot.urdf", f"names a file that does not exist: {urdf}")
