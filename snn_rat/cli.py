@@ -155,18 +155,17 @@ def cmd_sweep(args) -> int:
 
 
 def cmd_run(args) -> int:
-    from .experiment import check_seed, load_experiment, run_experiment, summary_lines
+    from .experiment import check_seed, prepare, run_experiment, summary_lines
     from .progress import Progress
 
     overrides = tuple(args.set or ())
     if args.seed is not None:
         check_seed(args.seed)
-    cfg, path, _ = load_experiment(args.experiment, overrides)  # fail before creating a folder
-    print(f"snn-rat run: {path} (seed {cfg.seed if args.seed is None else args.seed})")
+    prepared = prepare(args.experiment, overrides)  # every file read once, before a folder exists
+    print(f"snn-rat run: {prepared.path} (seed {prepared.cfg.seed if args.seed is None else args.seed})")
     progress = None if args.quiet else Progress()
     try:
-        run = run_experiment(args.experiment, out=args.out, seed=args.seed, overrides=overrides,
-                             progress=progress)
+        run = run_experiment(out=args.out, seed=args.seed, progress=progress, prepared=prepared)
     finally:
         if progress is not None:
             progress.close()

@@ -13,7 +13,9 @@ from __future__ import annotations
 import hashlib
 import json
 import traceback
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from .core.config import ConfigError, apply_overrides, build, load_toml, to_dict
 from .core.resources import resolve
@@ -157,14 +159,35 @@ def _where(cut) -> dict:
     return {"phase": rec.name, "tick": tick, "t_s": round(tick * rec.period_s, 9), "saved": not cut.hard}
 
 
+@dataclass(frozen=True)
+class Prepared:
+    """An experiment read once: its config, the path of its file, its task, the files it
+    names as loaded (``task.check``'s result, handed to ``task.run``) and the overrides
+    they were read with.  :func:`prepare` makes it; :func:`run_experiment` runs it."""
+
+    cfg: Any
+    path: Path
+    task: Any
+    files: Any
+    overrides: tuple[str, ...]
+
+
+def prepare(name: str | Path = DEFAULT_EXPERIMENT, overrides: tuple[str, ...] = ()) -> Prepared:
+    """Read and check an experiment file and every file it names, once
+    (:func:`load_experiment`), before any folder exists."""
+    cfg, path, task, files = load_experiment(name, tuple(overrides), resolved=True)
+    return Prepared(cfg, path, task, files, tuple(overrides))
+
+
 def run_experiment(name: str | Path = DEFAULT_EXPERIMENT, out: str | Path | None = None,
                    seed: int | None = None, overrides: tuple[str, ...] = (),
-                   figures: bool = True, progress=None) -> store.Run:
+                   figures: bool = True, progress=None, prepared: Prepared | None = None) -> store.Run:
     """Run an experiment file into a new run folder and return the loaded run.
 
     ``seed`` replaces the file's seed; ``out`` defaults to a new
     ``runs/<name>-DATE-TIME-XXXXXX``.  The folder must not exist or be empty (nothing
-    saved is ever overwritten).
+    saved is ever overwritten).  ``prepared`` (from :func:`prepare`) is the experiment
+    already read, so that no file is read twice; ``name`` and ``overrides`` are then its.
 
     Signals follow :mod:`snn_rat.core.signals`: the first SIGINT or SIGTERM ends the phase
     at the end of its tick and raises :class:`RunInterrupted`; an exception during the run
@@ -172,7 +195,8 @@ def run_experiment(name: str | Path = DEFAULT_EXPERIMENT, out: str | Path | None
     """
     from .loop import Interrupted, describe  # the loop pulls in OpenCV: not at import
 
-    cfg, path, task, files = load_experiment(name, tuple(overrides), resolved=True)
+    p = prepared if prepared is not None else prepare(name, tuple(overrides))
+    cfg, path, task, files, overrides = p.cfg, p.path, p.task, p.files, p.overrides
     others = tuple(o for o in overrides if _addresses_file(o))
     seed = check_seed(cfg.seed if seed is None else seed)
     out = Path(out) if out is not None else store.unique_run_dir(cfg.name)
@@ -181,7 +205,7 @@ def run_experiment(name: str | Path = DEFAULT_EXPERIMENT, out: str | Path | None
     run_dir = store.create_run_dir(out, task.kind, seed, config, config_hash=config_hash(cfg, files, seed))
     with StopRequest() as stop:
         try:
-            task.run(cfg, seed, run_dir, progress=progress, overrides=others, stop=stop)
+            task.run(cfg, seed, run_dir, progress=progress, overrides=others, stop=stop, files=files)
         except Interrupted as cut:
             signum = cut.signum or stop.signum or 2
             where = _where(cut)

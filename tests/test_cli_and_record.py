@@ -2,6 +2,7 @@
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -136,3 +137,38 @@ def test_bad_command_lines_fail_cleanly_and_write_nothing(argv, words, tmp_path,
     for w in words:
         assert w in err, (w, err)
     assert not out.exists() and not (tmp_path / "runs").exists()
+
+
+_READS: dict | None = None
+
+
+def _count_reads(event, args):
+    if _READS is not None and event == "open" and isinstance(args[0], (str, Path)):
+        path, mode = str(args[0]), str(args[1] if len(args) > 1 else "r")
+        if path.endswith((".toml", ".urdf")) and "w" not in mode and "a" not in mode:
+            key = str(Path(path).resolve())
+            _READS[key] = _READS.get(key, 0) + 1
+
+
+def test_snn_rat_run_reads_every_file_of_its_experiment_once(tmp_path):
+    """The experiment file, its arena, robot, circuit and bindings and the robot's URDF are
+    each read once by the package's own Python per ``snn-rat run`` (counted with an audit
+    hook on ``open``; pybullet opening the URDF in its C code is not counted)."""
+    import sys
+
+    global _READS
+    sys.addaudithook(_count_reads)  # stays for the process; counts only while _READS is a dict
+    _READS = {}
+    try:
+        rc = main(["run", "--out", str(tmp_path / "run"), "--quiet", "--set", "parallel=false",
+                   "--set", "phases.training.duration_s=1", "--set", "phases.test.duration_s=1",
+                   "--set", "phases.control.duration_s=1"])
+        reads = dict(_READS)
+    finally:
+        _READS = None
+    assert rc == 0
+    names = {Path(p).relative_to(Path(p).parents[1]).as_posix() if "bindings" in p else Path(p).name: n
+             for p, n in reads.items()}
+    assert {"associative_learning.toml", "open_field.toml", "rat_bot.toml", "bindings/associative.toml",
+            "associative.toml", "rat_bot.urdf"} <= set(names), names
+    assert all(n == 1 for n in reads.values()), reads

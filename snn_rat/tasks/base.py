@@ -32,7 +32,8 @@ def _no_lines(run) -> list[str]:
 
 @dataclass(frozen=True)
 class Task:
-    """``run(cfg, seed, run_dir, progress=..., overrides=..., stop=...)`` fills ``run_dir``
+    """``run(cfg, seed, run_dir, progress=..., overrides=..., stop=..., files=...)`` fills ``run_dir``
+    (``files``: what ``check`` returned for the same config, so no file is read twice)
     (``stop``, a :class:`~snn_rat.core.signals.StopRequest`, is polled where the task can
     end early, which then raises :class:`snn_rat.loop.Interrupted`);
     ``check(cfg, overrides)`` loads the files the config names, so bad values fail before

@@ -400,10 +400,11 @@ def _add_zone(rec, arena) -> None:
 
 
 def run(exp: ClosedLoopExperiment, seed: int, run_dir, progress=None, overrides: tuple[str, ...] = (),
-        stop=None) -> None:
+        stop=None, files: Files | None = None) -> None:
     """Run every phase into ``run_dir``: ``phase_<name>.npz`` per phase, ``events.json``,
     ``schema.json``, ``summary.json``, ``timing.json``; the resolved files go into
-    ``config.json``.
+    ``config.json``.  ``files``: the files the experiment names as :func:`resolve_files`
+    loaded them (read again from ``overrides`` when not given).
 
     A phase cut by ``stop`` or by a failure is saved as far as it ran (marked incomplete,
     with the summary of what exists) and the exception is raised again; no later phase
@@ -412,7 +413,7 @@ def run(exp: ClosedLoopExperiment, seed: int, run_dir, progress=None, overrides:
     from ..loop import Interrupted, PhaseFailed
 
     nir_path = run_dir / "circuit.nir" if exp.circuit_backend in FROM_NIR else None
-    loop, f = make_loop(exp, seed, overrides, nir_path=nir_path)
+    loop, f = make_loop(exp, seed, overrides, files=files, nir_path=nir_path)
     records, events, learned = [], [], None
     try:
         cfg = store.read_json(run_dir / "config.json")

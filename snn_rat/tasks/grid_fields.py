@@ -246,7 +246,7 @@ def compute(exp: GridFieldsExperiment, seed: int) -> tuple[dict[str, np.ndarray]
     return arrays, summary
 
 
-def run(exp: GridFieldsExperiment, seed: int, run_dir, progress=None, overrides=(), stop=None) -> None:
+def run(exp: GridFieldsExperiment, seed: int, run_dir, progress=None, overrides=(), stop=None, files=None) -> None:
     """Compute the figure's data and save it into ``run_dir`` (``grid_fields.npz``, ``summary.json``).
     Seconds of numpy: ``stop`` is not polled, a signal ends the run after it."""
     from ..results import store as record

@@ -243,12 +243,14 @@ def vibration_threshold(bindings) -> float:
 
 
 def run(exp: WorldDemoExperiment, seed: int, run_dir, progress=None, overrides: tuple[str, ...] = (),
-        stop=None) -> None:
-    """Drive the script and save ``world.npz``, ``summary.json`` and the resolved files."""
+        stop=None, files=None) -> None:
+    """Drive the script and save ``world.npz``, ``summary.json`` and the resolved files
+    (``files``: the arena, robot, URDF and bindings as :func:`load_world_files` loaded
+    them; read again when not given)."""
     from ..results import store
     from ..worlds import make_world
 
-    arena, robot, urdf, bindings = load_world_files(exp, overrides)
+    arena, robot, urdf, bindings = files if files is not None else load_world_files(exp, overrides)
     cfg = store.read_json(run_dir / "config.json")
     cfg.update(arena=to_dict(arena), robot=to_dict(robot), urdf=str(urdf), bindings=to_dict(bindings))
     store.write_json(run_dir / "config.json", cfg)
