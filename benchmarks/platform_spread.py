@@ -41,7 +41,7 @@ REF = ROOT / "tests" / "reference"
 sys.path.insert(0, str(REF))
 
 from make_reference import CASES, SHORT  # noqa: E402
-from reference_compare import KINDS, SUMMARY_ATOL, SUMMARY_RTOL, compare_run, is_discrete, kind_of  # noqa: E402
+from reference_compare import KINDS, SUMMARY_ATOL, SUMMARY_RTOL, compare_run_tagged, is_discrete, kind_of  # noqa: E402
 
 WORKER = """
 import json, sys
@@ -117,9 +117,9 @@ def floats_of(obj, path=""):
 def spread(ref: tuple[dict, dict], got: tuple[dict, dict]) -> dict:
     """Largest differences per kind, and the discrete problems (empty: all the same)."""
     (rd, ra), (gd, ga) = ref, got
-    problems = compare_run(rd, ra, gd, ga, bitwise=False)
-    discrete = [p for p in problems if "tolerance" not in p]
-    out = {"discrete": discrete, "beyond": [p for p in problems if "tolerance" in p], "kinds": {}}
+    tagged = compare_run_tagged(rd, ra, gd, ga, bitwise=False)
+    out = {"discrete": [m for k, m in tagged if k == "discrete"], "beyond": [m for k, m in tagged if k == "float"],
+           "kinds": {}}
     for key, want in ra.items():
         if is_discrete(key, want) or key not in ga or ga[key].shape != want.shape:
             continue
@@ -173,7 +173,10 @@ def main(argv=None) -> int:
             label = f"{name}{' (whole experiment)' if full else ''}"
             base = run(name, seed, full, {}, None, Path(cache))
             for cfg_label, changes, prefs in cfgs[1:]:
-                s = spread(base, run(name, seed, full, changes, prefs, Path(cache) / "cython"))
+                other = run(name, seed, full, changes, prefs, Path(cache) / "cython")
+                s = spread(base, other)
+                kernels = ", ".join(sorted({b["architecture"] for b in other[0]["platform"]["blas"]}))
+                cfg_label = f"{cfg_label} (OpenBLAS {kernels}; numpy up to {other[0]['platform']['numpy_simd']['dispatched'][-1]})"
                 disc = "same" if not s["discrete"] else f"**differ**: {s['discrete'][0]}"
                 cells = []
                 for k in kinds:

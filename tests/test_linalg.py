@@ -28,6 +28,8 @@ def test_the_products_agree_with_numpy_to_rounding():
 
 
 def test_bad_shapes_and_singular_matrices_are_refused():
+    with pytest.raises(ValueError, match="not two vectors"):
+        dot([1.0, 2.0, 3.0], [2.0])
     with pytest.raises(ValueError, match="do not fit"):
         matmul(np.ones((2, 3)), np.ones((2, 2)))
     with pytest.raises(ValueError, match="do not fit"):
@@ -45,7 +47,9 @@ from snn_rat.core.linalg import dot, matmul
 rng = np.random.default_rng(3)
 x, y = rng.standard_normal(100003), rng.standard_normal(100003)
 a, b = rng.standard_normal((271, 3)), rng.standard_normal((3, 3))
-print(json.dumps({"dot": dot(x, y).hex(), "mm": matmul(a, b).tobytes().hex()}))
+c, v, d = rng.standard_normal((3, 271)), rng.standard_normal(271), rng.standard_normal((271, 3))
+print(json.dumps({"dot": dot(x, y).hex(), "mm": matmul(a, b).tobytes().hex(),
+                  "long": matmul(c, v).tobytes().hex() + matmul(c, d).tobytes().hex()}))
 """
 
 
@@ -64,3 +68,4 @@ def test_the_same_bits_under_another_numpy_simd_dispatch():
         out.append(json.loads(res.stdout.strip().splitlines()[-1]))
     assert out[0]["dot"] == out[1]["dot"]
     assert out[0]["mm"] == out[1]["mm"]
+    assert out[0]["long"] == out[1]["long"]  # sums over 271 terms: pairwise, the same order

@@ -5,6 +5,7 @@ strings) exactly on any machine; every float bit for bit on the platform that re
 the references and within the tolerances of ``reference_compare.py`` on any other."""
 
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -24,7 +25,9 @@ RUN = [(n, s) for n, s in CASES if s in KEEP_ARRAYS]  # seed 0 of every case; re
 @pytest.fixture(scope="module")
 def bitwise() -> bool:
     """Floats bit for bit only where the references were recorded (same fingerprint)."""
-    return platform() == RECORDED["platform"]
+    from snn_rat.core.machine import same_platform
+
+    return same_platform(platform(), RECORDED["platform"])
 
 
 @pytest.mark.parametrize("name,seed", RUN, ids=[f"{n}-{s}" for n, s in RUN])
@@ -74,9 +77,11 @@ def test_the_comparison_names_a_moved_spike_and_a_float_out_of_tolerance():
     assert compare_run(*ref, *ref, bitwise=True) == []
     moved = _case([0.001, 0.003, 0.004], [0, 1, 1], [0.1, 0.2, 0.3])
     (first,) = [p for p in compare_run(*ref, *moved, bitwise=False) if "spikes differ" in p]
-    assert "first at spike 1: recorded motion at 0.0020 s, now motion at 0.0030 s" in first
+    assert "first at spike 1: recorded motion at 0.002 s, now motion at 0.003 s" in first
     extra = _case([0.001, 0.002, 0.004, 0.005], [0, 1, 1, 0], [0.1, 0.2, 0.3])
-    assert any("then spike 3 only now: vibration at 0.0050 s" in p for p in compare_run(*ref, *extra, bitwise=False))
+    assert any("then spike 3 only now: vibration at 0.005 s" in p for p in compare_run(*ref, *extra, bitwise=False))
+    wider = (ref[0], dict(ref[1], **{"phase_a/spike_i": ref[1]["phase_a/spike_i"].astype(np.int32)}))
+    assert compare_run(*ref, *wider, bitwise=True) == ["phase_a/spike_i: <i4 where <i8 was recorded"]
     # a last-bit difference: refused bit for bit, accepted within the pose tolerance
     ulp = _case([0.001, 0.002, 0.004], [0, 1, 1], [0.1, np.nextafter(0.2, 1.0), 0.3])
     assert any("not bit for bit" in p and "index 1 (t = 0.050 s)" in p for p in compare_run(*ref, *ulp, bitwise=True))
@@ -89,3 +94,12 @@ def test_the_comparison_names_a_moved_spike_and_a_float_out_of_tolerance():
     w = _case([0.001, 0.002, 0.004], [0, 1, 1], [0.1, 0.2, 0.3], weight=0.5 + 1e-15)
     assert compare_run(*ref, *w, bitwise=False) == []
     assert compare_run(*ref, *w, bitwise=True) == [f"summary.weight_end: recorded 0.5, now {0.5 + 1e-15!r}"]
+    # infinities: exactly, in the summary and in the arrays (a last bit beside an inf is found where it is)
+    inf = _case([0.001, 0.002, 0.004], [0, 1, 1], [0.1, 0.2, 0.3], weight=math.inf)
+    neg = _case([0.001, 0.002, 0.004], [0, 1, 1], [0.1, 0.2, 0.3], weight=-math.inf)
+    assert compare_run(*inf, *inf, bitwise=False) == []
+    assert compare_run(*inf, *neg, bitwise=False) == ["summary.weight_end: recorded inf, now -inf"]
+    with_inf = _case([0.001, 0.002, 0.004], [0, 1, 1], [math.inf, 0.2, 0.3])
+    moved = _case([0.001, 0.002, 0.004], [0, 1, 1], [math.inf, 0.2, np.nextafter(0.3, 1.0)])
+    (msg,) = compare_run(*with_inf, *moved, bitwise=True)
+    assert "(1 values; first at index 2 (t = 0.100 s)" in msg

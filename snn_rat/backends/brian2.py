@@ -25,6 +25,7 @@ threshold) for ``refractory_s`` after a spike, and jumps arriving then are dropp
 
 from __future__ import annotations
 
+import os
 from contextlib import contextmanager
 from typing import Callable
 
@@ -90,16 +91,39 @@ def build_fingerprint() -> dict:
     directory or ``~/.brian/user_preferences``).  Brian2 keys its cache of compiled modules
     by the code, not by the flags: code built with other flags needs a cache of its own
     (``codegen.runtime.cython.cache_dir``)."""
-    import os
-
     try:
         import Cython
         cython = Cython.__version__
     except ImportError:
         cython = None
-    return {"brian2": b2.__version__, "cython": cython,
-            "extra_compile_args_gcc": list(b2.prefs["codegen.cpp.extra_compile_args_gcc"]),
-            "CC": os.environ.get("CC"), "CXX": os.environ.get("CXX")}
+    flags = list(b2.prefs["codegen.cpp.extra_compile_args_gcc"])
+    return {"brian2": b2.__version__, "cython": cython, "extra_compile_args_gcc": flags,
+            "CC": os.environ.get("CC"), "CXX": os.environ.get("CXX"), **_compiler(flags)}
+
+
+def _compiler(flags: list[str]) -> dict:
+    """The C++ compiler Python builds extensions with (``sysconfig``'s ``CXX``), its version,
+    and the target its ``-march`` flag resolves to on this CPU (``-march=native`` names a
+    different target for another CPU or compiler)."""
+    import shlex
+    import subprocess
+    import sysconfig
+
+    cxx = (os.environ.get("CXX") or sysconfig.get_config_var("CXX") or "c++")
+    exe = shlex.split(cxx)[0]
+    out = {"compiler": None, "march": None}
+    try:
+        out["compiler"] = subprocess.run([exe, "--version"], capture_output=True, text=True,
+                                         timeout=20).stdout.splitlines()[0]
+        march = [f for f in flags if f.startswith("-march=")]
+        res = subprocess.run([exe, *march, "-Q", "--help=target"], capture_output=True, text=True, timeout=20)
+        for line in res.stdout.splitlines():
+            if line.strip().startswith("-march="):
+                out["march"] = line.split()[-1]
+                break
+    except (OSError, IndexError, subprocess.SubprocessError):
+        pass
+    return out
 
 
 class Brian2Backend:

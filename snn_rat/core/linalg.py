@@ -6,8 +6,9 @@ numpy's ``@`` hands a 1-D dot product to BLAS ``ddot``, a matrix-vector product 
 different orders, so the last bits of ``x @ y`` depend on the machine.  The functions
 here multiply element by element (each product is one correctly rounded IEEE
 multiplication) and add with numpy's own reduction, whose order is fixed by the array's
-shape alone: pairwise summation with eight accumulators along a contiguous axis, a
-sequential sum along any other.  numpy's SIMD dispatch (SSE, AVX2, AVX-512) does not
+shape and memory layout: pairwise summation with eight accumulators along a contiguous
+axis, a sequential sum along any other (so a C-ordered and a Fortran-ordered copy of the
+same matrix may differ in the last bit; the loop's arrays are C-ordered).  numpy's SIMD dispatch (SSE, AVX2, AVX-512) does not
 change that order, so the results are the same bits on every x86-64 CPU and BLAS for one
 numpy version (checked with ``OPENBLAS_CORETYPE`` Haswell and SkylakeX, and with
 ``NPY_DISABLE_CPU_FEATURES`` turning off numpy's AVX-512 and AVX2 loops).
@@ -23,7 +24,10 @@ import numpy as np
 
 def dot(a, b) -> float:
     """``sum_i a_i b_i`` of two 1-D arrays of equal length, as a Python float."""
-    return float(np.sum(np.multiply(a, b)))
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    if a.ndim != 1 or a.shape != b.shape:
+        raise ValueError(f"dot: shapes {a.shape} and {b.shape} are not two vectors of one length")
+    return float(np.sum(a * b))
 
 
 def matmul(a, b) -> np.ndarray:

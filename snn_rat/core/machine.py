@@ -75,9 +75,19 @@ def fingerprint() -> dict:
         "numpy": np.__version__,
         "numpy_simd": numpy_simd(),
         "blas": blas(),
+        "libc": " ".join(platform.libc_ver()).strip(),
         "environment": {k: os.environ[k] for k in ENVIRONMENT if k in os.environ},
         "byteorder": sys.byteorder,
     }
+
+
+def same_platform(a: dict, b: dict) -> bool:
+    """Whether two fingerprints promise the same bits: equal in everything but the
+    ``environment`` they were read under, whose effect (numpy's dispatch, the BLAS core
+    type) the other fields already hold; an environment variable set to what the machine
+    would pick anyway does not make another platform."""
+    strip = lambda f: {k: v for k, v in f.items() if k != "environment"}  # noqa: E731
+    return strip(a) == strip(b)
 
 
 def differences(a: dict, b: dict, prefix: str = "") -> list[str]:

@@ -166,14 +166,14 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     out = Path(args.out)
     if args.platform:
-        from snn_rat.core.machine import differences
+        from snn_rat.core.machine import differences, same_platform
 
         here = platform()
         recorded = json.loads(out.read_text()).get("platform", {}) if out.exists() else {}
         diff = differences(recorded, here)
-        print(f"{out}: recorded on this platform: floats are compared bit for bit" if not diff else
-              f"{out}: recorded on another platform: floats are compared within tolerance; differences:\n  "
-              + "\n  ".join(diff))
+        verdict = ("recorded on this platform: floats are compared bit for bit" if same_platform(recorded, here)
+                   else "recorded on another platform: floats are compared within tolerance")
+        print(f"{out}: {verdict}" + ("; differences:\n  " + "\n  ".join(diff) if diff else ""))
         return 0
     result = {"made_from": args.commit, "platform": platform(), "cases": {}}
     with tempfile.TemporaryDirectory() as tmp:

@@ -13,9 +13,11 @@
   platform changes a float by a few units in the last place where numpy's SIMD loops
   (``exp``, ``arctan2``) or Brian2's ``-march=native -ffast-math`` code compute it
   differently, and the closed loop carries such a difference along without growing it
-  much (the pose filter and the physics are contracting, the spikes do not move).  Each
-  tolerance is at least a thousand times what was measured between dispatches on one
-  machine (``docs/ARCHITECTURE.md``) and far below what any real change moves: a spike
+  much as long as it stays out of what reaches the world (the pose estimate's filter
+  forgets it; a last-bit change in a wheel command would grow through the bumper contacts
+  until a spike moves, ``docs/ARCHITECTURE.md``).  Each tolerance is at least a thousand
+  times what was measured between dispatches on one machine (``docs/PLATFORM_SPREAD.md``)
+  and far below what any real change moves: a spike
   that moves changes a wheel command by a whole motor step and the pose within the next
   tick by at least a tenth of a millimetre, and it is caught exactly by the spike
   comparison anyway.
@@ -114,6 +116,10 @@ def compare_spikes(stem: str, ref: dict, got: dict) -> list[str]:
     """The first spike at which two spike trains (``spike_t``, ``spike_i``) differ."""
     rt, ri = ref[f"{stem}/spike_t"], ref[f"{stem}/spike_i"]
     gt, gi = got[f"{stem}/spike_t"], got[f"{stem}/spike_i"]
+    kinds = [f"{stem}/{k}: {b.dtype.str} where {a.dtype.str} was recorded"
+             for k, a, b in (("spike_t", rt, gt), ("spike_i", ri, gi)) if a.dtype != b.dtype]
+    if kinds:
+        return kinds
     n = min(len(rt), len(gt))
     bad = np.nonzero((rt[:n] != gt[:n]) | (ri[:n] != gi[:n]))[0]
     if not len(bad) and len(rt) == len(gt):
@@ -122,14 +128,14 @@ def compare_spikes(stem: str, ref: dict, got: dict) -> list[str]:
     head = f"{stem}: spikes differ ({len(rt)} recorded, {len(gt)} now)"
     if len(bad):
         k = int(bad[0])
-        return [f"{head}; first at spike {k}: recorded {wr.neuron(stem, ri[k])} at {rt[k]:.4f} s, "
-                f"now {wg.neuron(stem, gi[k])} at {gt[k]:.4f} s"]
+        return [f"{head}; first at spike {k}: recorded {wr.neuron(stem, ri[k])} at {float(rt[k])!r} s, "
+                f"now {wg.neuron(stem, gi[k])} at {float(gt[k])!r} s"]
     k = n
     extra, w, side = (gt, gi), wg, "now" if len(gt) > len(rt) else "recorded"
     if len(rt) > len(gt):
         extra, w = (rt, ri), wr
     return [f"{head}; the first {n} agree, then spike {k} only {side}: "
-            f"{w.neuron(stem, extra[1][k])} at {extra[0][k]:.4f} s"]
+            f"{w.neuron(stem, extra[1][k])} at {float(extra[0][k])!r} s"]
 
 
 def compare_array(key: str, want: np.ndarray, got: np.ndarray, bitwise: bool, where: Where) -> list[str]:
@@ -157,11 +163,13 @@ def compare_array(key: str, want: np.ndarray, got: np.ndarray, bitwise: bool, wh
 
 
 def _not_bitwise(key: str, want: np.ndarray, got: np.ndarray, where: Where) -> list[str]:
-    diff = np.abs(want.astype(float) - got.astype(float))
-    idx = np.argwhere(~(diff == 0) & ~(np.isnan(want) & np.isnan(got)))
-    first = where.tick(key, idx[0]) if len(idx) else "?"
+    unsigned = f"u{want.dtype.itemsize}"
+    ne = want.view(unsigned) != got.view(unsigned)  # the bits themselves: inf, -0.0 and NaN payloads too
+    idx = np.argwhere(ne)
+    both = ne & np.isfinite(want) & np.isfinite(got)
+    largest = f"{np.max(np.abs(want[both].astype(float) - got[both].astype(float))):.3g}" if both.any() else "n/a"
     return [f"{key}: not bit for bit the same on the recording platform ({len(idx)} values; first at "
-            f"{first}; largest difference {np.nanmax(diff):.3g})"]
+            f"{where.tick(key, idx[0])}; largest difference {largest})"]
 
 
 def _beyond_tolerance(key: str, w: np.ndarray, g: np.ndarray, kind: Kind, where: Where) -> list[str]:
@@ -179,60 +187,76 @@ def _beyond_tolerance(key: str, w: np.ndarray, g: np.ndarray, kind: Kind, where:
             f"{g[tuple(idx)].item()!r}; largest difference {largest:.3g}"]
 
 
-def compare_values(path: str, want, got, bitwise: bool) -> list[str]:
-    """Summary and event values: integers, booleans, strings and None exactly; floats bit
-    for bit on the recording platform, else within ``SUMMARY_RTOL``/``SUMMARY_ATOL``;
-    NaN equals NaN (JSON keeps NaN as written)."""
+def compare_values(path: str, want, got, bitwise: bool) -> list[tuple[str, str]]:
+    """Summary and event values, as ``(kind, message)`` with kind ``"discrete"`` or
+    ``"float"``: integers, booleans, strings, None and infinities exactly; finite floats bit
+    for bit on the recording platform, else within ``SUMMARY_RTOL``/``SUMMARY_ATOL``; NaN
+    equals NaN (JSON keeps NaN as written); a key or an item that appears on one side
+    only is a discrete difference."""
     if isinstance(want, dict) and isinstance(got, dict):
         out = []
         if want.keys() != got.keys():
-            out.append(f"{path}: keys differ: {sorted(set(want) ^ set(got))}")
-        for k in want.keys() & got.keys():
+            out.append(("discrete", f"{path}: keys differ: {sorted(set(want) ^ set(got))}"))
+        for k in sorted(want.keys() & got.keys()):
             out += compare_values(f"{path}.{k}" if path else k, want[k], got[k], bitwise)
         return out
     if isinstance(want, list) and isinstance(got, list):
         if len(want) != len(got):
-            return [f"{path}: {len(got)} items where {len(want)} were recorded"]
+            return [("discrete", f"{path}: {len(got)} items where {len(want)} were recorded")]
         out = []
         for k, (a, b) in enumerate(zip(want, got)):
             out += compare_values(f"{path}[{k}]", a, b, bitwise)
         return out
-    numbers = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in (want, got))
-    if not numbers or type(want) is not type(got) or isinstance(want, int):
-        return [] if type(want) is type(got) and want == got else [f"{path}: recorded {want!r}, now {got!r}"]
+    msg = f"{path}: recorded {want!r}, now {got!r}"
+    floats = all(isinstance(v, float) for v in (want, got))
+    if not floats:
+        return [] if type(want) is type(got) and want == got else [("discrete", msg)]
     if math.isnan(want) and math.isnan(got):
         return []
+    if math.isinf(want) or math.isinf(got) or math.isnan(want) or math.isnan(got):
+        return [] if want == got else [("float", msg)]
     if want == got or (not bitwise and abs(got - want) <= SUMMARY_ATOL + SUMMARY_RTOL * abs(want)):
         return []
-    return [f"{path}: recorded {want!r}, now {got!r}"
-            + ("" if bitwise else f" (beyond rtol {SUMMARY_RTOL:g}, atol {SUMMARY_ATOL:g})")]
+    return [("float", msg + ("" if bitwise else f" (beyond rtol {SUMMARY_RTOL:g}, atol {SUMMARY_ATOL:g})"))]
 
 
-def compare_run(ref: dict, ref_arrays: dict, got: dict, got_arrays: dict, bitwise: bool) -> list[str]:
-    """Every difference between a recorded case and this run, discrete ones first: spike
-    trains, then the other arrays, the events and the summary."""
-    problems = []
+def compare_run_tagged(ref: dict, ref_arrays: dict, got: dict, got_arrays: dict,
+                       bitwise: bool) -> list[tuple[str, str]]:
+    """Every difference between a recorded case and this run as ``(kind, message)``,
+    ``kind`` ``"discrete"`` (spikes, counts, flags, names, events, the summary's integers
+    and strings, a changed dtype, shape or set of arrays) or ``"float"``; discrete ones
+    first: spike trains, then the other arrays, the events and the summary."""
+    out: list[tuple[str, str]] = []
     missing, extra = sorted(set(ref["arrays"]) - set(got["arrays"])), sorted(set(got["arrays"]) - set(ref["arrays"]))
     if missing or extra:
-        problems.append(f"arrays missing: {missing}; arrays not recorded: {extra}")
+        out.append(("discrete", f"arrays missing: {missing}; arrays not recorded: {extra}"))
     where = Where(got_arrays)
     stems = sorted({k.split("/", 1)[0] for k in ref_arrays if k.endswith("/spike_t")})
     for stem in stems:
         if f"{stem}/spike_i" in got_arrays and f"{stem}/spike_t" in got_arrays:
-            problems += compare_spikes(stem, ref_arrays, got_arrays)
+            out += [("discrete", m) for m in compare_spikes(stem, ref_arrays, got_arrays)]
     discrete, floats = [], []
     for key in sorted(set(ref["arrays"]) & set(got["arrays"])):
         if key.rsplit("/", 1)[-1] in ("spike_t", "spike_i") and key.split("/", 1)[0] in stems:
             continue  # compare_spikes
         want = ref_arrays.get(key)
-        if want is None:  # only a digest was recorded (seed 3): the digest decides
+        if want is None:  # only a digest was recorded (seed 3, never run by the test): the digest decides
             if ref["arrays"][key] != got["arrays"][key]:
-                problems.append(f"{key}: digest differs ({ref['arrays'][key]} recorded, {got['arrays'][key]} now)")
+                discrete.append(f"{key}: digest differs ({ref['arrays'][key]} recorded, {got['arrays'][key]} now)")
             continue
-        out = compare_array(key, want, got_arrays[key], bitwise, where)
-        (discrete if is_discrete(key, want) else floats).extend(out)
-    problems += discrete
-    problems += compare_values("events", ref["events"], got["events"], bitwise)
-    problems += floats
-    problems += compare_values("summary", ref["summary"], got["summary"], bitwise)
-    return problems
+        new = got_arrays[key]
+        msgs = compare_array(key, want, new, bitwise, where)
+        layout = want.dtype != new.dtype or want.shape != new.shape
+        (discrete if layout or is_discrete(key, want) else floats).extend(msgs)
+    events = compare_values("events", ref["events"], got["events"], bitwise)
+    summary = compare_values("summary", ref["summary"], got["summary"], bitwise)
+    out += [("discrete", m) for m in discrete]
+    out += [t for t in events if t[0] == "discrete"] + [t for t in summary if t[0] == "discrete"]
+    out += [("float", m) for m in floats]
+    out += [t for t in events if t[0] == "float"] + [t for t in summary if t[0] == "float"]
+    return out
+
+
+def compare_run(ref: dict, ref_arrays: dict, got: dict, got_arrays: dict, bitwise: bool) -> list[str]:
+    """The messages of :func:`compare_run_tagged`, discrete differences first."""
+    return [m for _, m in compare_run_tagged(ref, ref_arrays, got, got_arrays, bitwise)]

@@ -8,7 +8,8 @@ it is) on the working tree and on ``REV`` (default ``HEAD``, checked out in a te
 git worktree), each in a fresh interpreter, and compares them with the reference test's
 rules (:mod:`reference_compare`): it prints, per experiment and seed, whether every
 discrete value is the same, and every float value that moved with its largest absolute
-difference (summary and event values included).  Exits 1 when a discrete value moved.
+difference (summary and event values included).  Exits 1 when a discrete value moved or
+a float moved beyond the reference test's tolerance.
 A refactor must print no moved value; a change that moves last bits on purpose lists
 here what its re-recording commit must name.
 """
@@ -30,7 +31,7 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent.parent
 sys.path.insert(0, str(HERE))
 
-from reference_compare import compare_run, is_discrete  # noqa: E402
+from reference_compare import compare_run_tagged, is_discrete  # noqa: E402
 
 WORKER = r"""
 import json, sys
@@ -85,8 +86,8 @@ def _floats(obj, path=""):
 def moved(a: tuple[dict, dict], b: tuple[dict, dict]) -> tuple[list[str], list[str]]:
     """(discrete differences, float values that moved with their largest difference)."""
     (ad, aa), (bd, ba) = a, b
-    problems = compare_run(ad, aa, bd, ba, bitwise=False)
-    discrete = [p for p in problems if "tolerance" not in p]
+    tagged = compare_run_tagged(ad, aa, bd, ba, bitwise=False)
+    discrete = [m for kind, m in tagged if kind == "discrete"]
     floats = []
     for key in sorted(set(aa) & set(ba)):
         x, y = aa[key], ba[key]
@@ -101,8 +102,8 @@ def moved(a: tuple[dict, dict], b: tuple[dict, dict]) -> tuple[list[str], list[s
             w = fb.get(k)
             if isinstance(w, float) and w != v and not (v != v and w != w):
                 floats.append(f"{part}.{k} {abs(w - v):.2g}")
-    floats += [p for p in problems if "tolerance" in p]
-    return discrete, floats
+    beyond = [m for kind, m in tagged if kind == "float"]
+    return discrete, floats + [f"BEYOND THE TOLERANCE: {m}" for m in beyond]
 
 
 def main(argv=None) -> int:
@@ -128,9 +129,10 @@ def main(argv=None) -> int:
             for name in names:
                 for seed in seeds:
                     disc, floats = moved(run_tree(other, name, seed, tmp), run_tree(ROOT, name, seed, tmp))
-                    bad += bool(disc)
+                    beyond = sum(f.startswith("BEYOND") for f in floats)
+                    bad += bool(disc) or bool(beyond)
                     print(f"{name} seed {seed}: discrete values {'the same' if not disc else 'MOVED'}; "
-                          f"{len(floats)} float values moved", flush=True)
+                          f"{len(floats) - beyond} float values moved, {beyond} beyond the tolerance", flush=True)
                     for line in disc + floats:
                         print(f"    {line}", flush=True)
         finally:
