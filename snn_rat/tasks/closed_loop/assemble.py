@@ -1,0 +1,188 @@
+"""Putting a closed-loop run together: the files an experiment names, read once
+(:class:`Files`), the memory the record needs, and the loop (backend, world, encoder,
+perception, controller) built from them."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, replace
+
+from ...backends import FROM_NIR
+from ...interface.encoder import place_grid_inputs
+from ...core.config import ConfigError
+from ...core.timebase import is_multiple
+from ..base import load_world_files
+
+from .config import ClosedLoopExperiment
+
+
+@dataclass(frozen=True)
+class Files:
+    """The resolved files an experiment names."""
+
+    arena: object
+    robot: object
+    urdf: object
+    circuit: object
+    bindings: object
+
+
+def resolve_files(exp: ClosedLoopExperiment, overrides: tuple[str, ...] = ()) -> Files:
+    """Load the arena, robot, circuit and bindings the experiment names, with its own
+    ``set`` and then the command line's overrides applied; check that they fit together."""
+    from ...model.circuit import load_circuit
+
+    arena, robot, urdf, bindings = load_world_files(exp, overrides)
+    circuit = load_circuit(exp.circuit, tuple(exp.set) + tuple(overrides))
+    bindings.check_circuit(circuit, f"bindings {exp.bindings!r} with circuit {exp.circuit!r}")
+    dt, key = (exp.dt_s, "dt_s") if exp.dt_s is not None else (circuit.dt_s, "circuit.dt_s")
+    if not is_multiple(robot.physics.control_period_s, dt):
+        raise ConfigError("experiment", key, f"must divide the control period "
+                          f"{robot.physics.control_period_s} s into whole steps (got {dt})")
+    if exp.behaviour.backup_speed_m_s > robot.max_wheel_speed_m_s:
+        raise ConfigError("experiment", "behaviour.backup_speed_m_s",
+                          f"must not exceed robot.max_wheel_speed_m_s={robot.max_wheel_speed_m_s}")
+    for name, p in exp.phases.items():
+        if p.cue_off_after_s is not None and not is_multiple(p.cue_off_after_s, robot.camera.period_s):
+            raise ConfigError("experiment", f"phases.{name}.cue_off_after_s",
+                              f"must be a whole number of camera periods ({robot.camera.period_s} s), so that "
+                              f"the frame taken then shows the white wall (got {p.cue_off_after_s})")
+        for i, item in enumerate(p.lesion):
+            if not lesioned(circuit, (item,)):
+                raise ConfigError("experiment", f"phases.{name}.lesion[{i}]",
+                                  f"{item!r} names no plastic synapse of circuit {circuit.name!r} "
+                                  f"(plastic: {', '.join(circuit.plastic_labels())})")
+    if exp.behaviour.place_turn == "away_from_memory" and not place_grid_inputs(circuit, bindings):
+        raise ConfigError("experiment", "behaviour.place_turn",
+                          f"'away_from_memory' turns away from the place fields' centres, and circuit "
+                          f"{circuit.name!r} has no place neuron with grid inputs")
+    files = Files(arena, robot, urdf, circuit, bindings)
+    check_memory(exp, files)
+    return files
+
+
+def lesioned(circuit, lesion: tuple[str, ...]) -> list[int]:
+    """Spec indices of the plastic synapses that ``lesion`` names: ``"PRE->POST"`` with each
+    side a neuron's name or a population's (``place->motion``: every place neuron's)."""
+    def match(name: str, key: str) -> bool:
+        return key == name or key == circuit.neurons[circuit.index(name)].group
+
+    out = []
+    for k in circuit.plastic_indices():
+        syn = circuit.synapses[k]
+        for item in lesion:
+            pre, post = item.split("->")
+            if match(syn.pre, pre.strip()) and match(syn.post, post.strip()):
+                out.append(k)
+                break
+    return out
+
+
+def available_memory_bytes() -> int | None:
+    """Memory the system can give now (``MemAvailable`` of ``/proc/meminfo``, else the
+    physical memory), or ``None`` where neither can be read."""
+    try:
+        with open("/proc/meminfo", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def _size(n: float) -> str:
+    for unit in ("B", "KB", "MB", "GB", "TB", "PB"):
+        if n < 1000 or unit == "PB":
+            return f"{n:.3g} {unit}"
+        n /= 1000.0
+
+
+def check_memory(exp: ClosedLoopExperiment, files: Files, available: int | None = None) -> None:
+    """Refuse, before any run folder exists, phases whose records would not fit in memory:
+    every phase's record stays in memory until the run ends (:func:`record_bytes`); the
+    error names the longest phase's ``duration_s`` and the memory it needs."""
+    from ...results.schema import record_bytes, tick_fields
+
+    period = files.robot.physics.control_period_s
+    imu = max(1, int(round(period / files.robot.imu.period_s)))
+    n_fields = len(tick_fields(files.bindings.colors())) + len(files.arena.zones())  # + the zone streams
+    sensors = 0.0  # record_sensors: float32 ranges per scan, a JPEG (at most the raw frame) per frame, IMU rows
+    if exp.record_sensors:
+        r, cam = files.robot, files.robot.camera
+        sensors = (4 * r.lidar.n_rays * period / r.lidar.period_s
+                   + 3 * cam.width_px * cam.height_px * period / cam.period_s + 24 * imu)
+    need = {name: record_bytes(int(round(p.duration_s / period)), n_fields, len(files.circuit.neurons),
+                               len(files.circuit.plastic), imu)
+            + int(sensors * round(p.duration_s / period))
+            for name, p in exp.phases.items()}
+    total = sum(need.values())
+    available = available_memory_bytes() if available is None else available
+    if available is not None and total > available:
+        name = max(need, key=need.get)
+        raise ConfigError("experiment", f"phases.{name}.duration_s",
+                          f"= {exp.phases[name].duration_s:g} s would need {_size(need[name])} of memory for its "
+                          f"record ({_size(total)} for every phase), more than the {_size(available)} "
+                          f"available; shorten it")
+
+
+def make_backend_for(exp: ClosedLoopExperiment, circuit, seed: int, tick_period_s: float, nir_path=None):
+    """The experiment's neural backend for ``circuit``: Brian2 from the spec, or the
+    ``fixed_point`` backend from the circuit's NIR file (written to ``nir_path``, a
+    temporary file by default, and read back), its rounding stream seeded by ``seed``."""
+    from ...backends import make_backend
+
+    if exp.circuit_backend in FROM_NIR:
+        from ...export.nir import roundtrip
+
+        fmt = exp.fixed_point
+        if exp.circuit_backend == "loihi2" and fmt.preset == "custom":
+            fmt = replace(fmt, preset="loihi2")
+        return make_backend(exp.circuit_backend, circuit, dt_s=exp.dt_s, tick_period_s=tick_period_s,
+                            graph=roundtrip(circuit, nir_path), fmt=fmt, seed=seed)
+    return make_backend(exp.circuit_backend, circuit, dt_s=exp.dt_s, tick_period_s=tick_period_s)
+
+
+def make_loop(exp: ClosedLoopExperiment, seed: int = 0, overrides: tuple[str, ...] = (),
+              parallel: bool | None = None, files: Files | None = None, nir_path=None):
+    """The closed loop of an experiment: its backend, world, encoder, perception and
+    controller.  Returns ``(loop, files)``.  ``nir_path``: where the ``fixed_point``
+    backend's NIR file goes (the run folder's ``circuit.nir``)."""
+    from ...control.avoidance import AvoidanceController
+    from ...interface.encoder import Encoder, place_field_centres
+    from ...loop import ClosedLoop
+    from ...perception.localisation import ArenaMap, Localiser
+    from ...perception.percept import Perception
+    from ...worlds import make_world
+    from ...worlds.spec import link_offset_m
+
+    f = files or resolve_files(exp, overrides)
+    circuit, bindings = f.circuit, f.bindings
+    T = f.robot.physics.control_period_s
+    world = make_world(exp.world, f.arena, f.robot, f.urdf, parallel=exp.parallel if parallel is None else parallel,
+                       gui=exp.gui)
+    try:
+        backend = make_backend_for(exp, circuit, seed, T, nir_path)
+        cause_idx = {c: tuple(circuit.index(k) for k in bindings.of_channel(c)) for c in ("vibration", "color")}
+        cause_idx["place"] = tuple(i for i, nrn in enumerate(circuit.neurons) if nrn.group == "place")
+        encoder = Encoder.from_bindings(circuit, bindings, dt_s=backend.dt_s)
+        centres = (place_field_centres(circuit, bindings, encoder, f.arena.radius_m)
+                   if exp.behaviour.place_turn == "away_from_memory" else ())
+        controller = AvoidanceController.for_circuit(
+            circuit, bindings.actuator("avoidance"), cause_idx, spec=exp.behaviour,
+            cruise_m_s=f.robot.cruise_speed_m_s, wheel_separation_m=f.robot.wheel_separation_m,
+            place_centres=centres)
+        localiser = Localiser(exp.localiser, ArenaMap.from_arena(f.arena),
+                              link_offset_m(f.urdf, f.robot.camera.link)[:2], mode=exp.localisation)
+        loop = ClosedLoop(backend, world, encoder,
+                          Perception(bindings.colors(), exp.behaviour.wall_sector_deg), controller,
+                          circuit.plastic_labels(), localiser=localiser)
+    except BaseException:
+        world.close()
+        raise
+    return loop, f
+
+
