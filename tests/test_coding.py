@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from snn_rat.control import behaviour as bh
+from snn_rat.core.resources import resolve
 from snn_rat.interface.bindings import load_bindings
 from snn_rat.interface.coding import drive_for_rate, lif_rate, ramp_rate
 from snn_rat.interface.encoder import Encoder
@@ -70,7 +71,7 @@ def test_bindings_refuse_keys_of_another_channel_and_unknown_neurons(tmp_path):
 
     with pytest.raises(ConfigError, match=r"bindings.inputs.vibration.color is not a key of a 'vibration' input"):
         load_bindings("associative", ("bindings.inputs.vibration.color=red",))
-    src = load_bindings.__globals__["resolve"]("associative", "experiments/bindings").read_text()
+    src = resolve("associative", "experiments/bindings").read_text()
     (tmp_path / "b.toml").write_text(src.replace("fraction_min = 0.15", ""))
     with pytest.raises(ConfigError, match=r"b.toml: bindings.inputs.color.fraction_min is required"):
         load_bindings(tmp_path / "b.toml")

@@ -51,13 +51,23 @@ def drive_for_rate(rate_hz, p: LifParams, dt_s: float | None = None) -> np.ndarr
     Below about ``1 / (t_ref + 36 tau_m)`` (1.4 Hz at the defaults) the drive differs from
     the threshold by less than float64 resolves, and the neuron stays silent.
     """
+    return drive(rate_hz, p.refractory_s, p.tau_m_s, p.v_threshold, p.v_reset, p.v_rest, dt_s)
+
+
+def drive(rate_hz, refractory_s, tau_m_s, v_threshold, v_reset, v_rest, dt_s: float | None = None) -> np.ndarray:
+    """:func:`drive_for_rate` with the LIF's parameters given one by one, each a number or
+    an array as long as ``rate_hz`` (every neuron its own, as the encoder codes them all at
+    once): the one drive rule of the package."""
     r = np.asarray(rate_hz, dtype=float)
     out = np.zeros_like(r)
     on = r > 0
-    period = 1.0 / np.minimum(r[on], 0.999 / max(p.refractory_s, 1e-12))
-    q = (period - p.refractory_s + (0.5 * dt_s if dt_s else 0.0)) / p.tau_m_s
+    pick = [np.broadcast_to(np.asarray(v, dtype=float), r.shape)[on]
+            for v in (refractory_s, tau_m_s, v_threshold, v_reset, v_rest)]
+    t_ref, tau, v_th, v_re, v_0 = pick
+    period = 1.0 / np.minimum(r[on], 0.999 / np.maximum(t_ref, 1e-12))
+    q = (period - t_ref + (0.5 * dt_s if dt_s else 0.0)) / tau
     eq = np.exp(np.minimum(q, 700.0))
-    out[on] = (p.v_threshold * eq - p.v_reset) / (eq - 1.0) - p.v_rest
+    out[on] = (v_th * eq - v_re) / (eq - 1.0) - v_0
     return out
 
 

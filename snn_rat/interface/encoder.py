@@ -18,7 +18,7 @@ from ..spatial import GridCell
 from ..spatial.grid import GridPopulation
 from ..spatial.place import PlaceCell
 from .bindings import Bindings
-from .coding import ramp_rate
+from .coding import drive, ramp_rate
 
 
 @dataclass(frozen=True)
@@ -74,15 +74,8 @@ class Encoder:
     def drives(self, rates: np.ndarray) -> np.ndarray:
         """Drive ``I`` of every neuron for the target rates: :func:`~snn_rat.interface.coding.drive_for_rate` with each
         neuron's own LIF parameters and the time step, over all neurons at once."""
-        out = np.zeros(self.n)
-        on = np.flatnonzero(rates > 0)
-        if len(on):
-            p = {k: v[on] for k, v in self._lif.items()}
-            period = 1.0 / np.minimum(rates[on], 0.999 / np.maximum(p["refractory_s"], 1e-12))
-            half = 0.5 * self.dt_s if self.dt_s else 0.0
-            eq = np.exp(np.minimum((period - p["refractory_s"] + half) / p["tau_m_s"], 700.0))
-            out[on] = (p["v_threshold"] * eq - p["v_reset"]) / (eq - 1.0) - p["v_rest"]
-        return out
+        p = self._lif
+        return drive(rates, p["refractory_s"], p["tau_m_s"], p["v_threshold"], p["v_reset"], p["v_rest"], self.dt_s)
 
 
 def place_grid_inputs(circuit: CircuitSpec, bindings: Bindings) -> dict[int, list[str]]:
