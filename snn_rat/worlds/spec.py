@@ -300,6 +300,14 @@ class LidarSpec:
         n = int(round(self.fov_deg / self.resolution_deg))
         return n if self.fov_deg >= 360 else n + 1
 
+    def angles(self) -> np.ndarray:
+        """Every ray's bearing in the robot frame (rad): a full circle from -pi in equal
+        steps, or ``fov_deg`` centred on the heading, both ends included."""
+        if self.fov_deg >= 360:
+            return -math.pi + np.arange(self.n_rays) * 2 * math.pi / self.n_rays
+        half = math.radians(self.fov_deg) / 2
+        return np.linspace(-half, half, self.n_rays)
+
 
 @dataclass(frozen=True)
 class CameraSpec:

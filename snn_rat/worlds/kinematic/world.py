@@ -35,6 +35,7 @@ import numpy as np
 
 from ...core import seeding
 from ...core.timebase import ratio
+from ..protocol import InProcessWorld
 from ..observation import CameraFrame, ImuReading, LidarScan, Observation, Pose, StepInfo, vibration, wrap_angle
 from ..spec import COLORS_RGBA, ArenaSpec, RobotSpec, link_offset_m
 
@@ -59,7 +60,7 @@ def _ray_circle(px: float, py: float, dx: np.ndarray, dy: np.ndarray, radius: fl
     return -b + np.sqrt(np.maximum(b * b - c, 0.0))
 
 
-class KinematicWorld:
+class KinematicWorld(InProcessWorld):
     """See the module.  Same seed, same options, same commands: the same observations."""
 
     def __init__(self, arena: ArenaSpec, robot: RobotSpec, urdf: str | Path):
@@ -71,10 +72,7 @@ class KinematicWorld:
         self.imu_every = ratio(s.imu.period_s, s.physics.step_s)
         self.o_lidar = link_offset_m(self.urdf, s.lidar.link)
         self.o_cam = link_offset_m(self.urdf, s.camera.link)
-        n = s.lidar.n_rays
-        half = math.radians(s.lidar.fov_deg) / 2
-        self.angles = (-math.pi + np.arange(n) * 2 * math.pi / n if s.lidar.fov_deg >= 360
-                       else np.linspace(-half, half, n))
+        self.angles = s.lidar.angles()
         w, h = s.camera.width_px, s.camera.height_px
         self.focal = (w / 2) / math.tan(math.radians(s.camera.hfov_deg) / 2)
         self.col_angles = np.arctan((w / 2 - (np.arange(w) + 0.5)) / self.focal)
@@ -82,20 +80,6 @@ class KinematicWorld:
         self._last: tuple[Observation, StepInfo] | None = None
         self._pending = None
         self._timing = {"physics": 0.0, "lidar": 0.0, "camera": 0.0, "other": 0.0}
-
-    @property
-    def control_period_s(self) -> float:
-        return self.robot_spec.physics.control_period_s
-
-    @property
-    def sensor_periods(self) -> dict[str, float]:
-        s = self.robot_spec
-        return {"lidar": s.lidar.period_s, "camera": s.camera.period_s, "imu": s.imu.period_s,
-                "odometry": s.physics.control_period_s}
-
-    @property
-    def t(self) -> float:
-        return self.tick * self.control_period_s
 
     def reset(self, seed: int, options: dict | None = None) -> tuple[Observation, StepInfo]:
         """Options as the pybullet engine's: ``bumpers`` (bool), ``start`` (a :class:`Pose`),
@@ -124,17 +108,6 @@ class KinematicWorld:
         self._imu: list[tuple[float, np.ndarray, np.ndarray]] = []
         self._last = self._observe(lidar=True, camera=True, wall=False, bumper=False)
         return self._last
-
-    def start_step(self, left: float, right: float) -> None:
-        if self._pending is not None:
-            raise RuntimeError("start_step() twice without result()")
-        self._pending = self.step(left, right)
-
-    def result(self) -> tuple[Observation, StepInfo]:
-        out, self._pending = self._pending, None
-        if out is None:
-            raise RuntimeError("result() without a started step")
-        return out
 
     def timing(self) -> dict[str, float]:
         return dict(self._timing)

@@ -40,11 +40,7 @@ class Lidar:
         # default experiment ran 4-6% faster with two than with one (three pairs of
         # benchmarks/closed_loop.py runs on 2 cores)
         self.threads = 2
-        half = math.radians(spec.fov_deg) / 2
-        if spec.fov_deg >= 360:
-            self.angles = -math.pi + np.arange(spec.n_rays) * 2 * math.pi / spec.n_rays
-        else:
-            self.angles = np.linspace(-half, half, spec.n_rays)
+        self.angles = spec.angles()
         self._local_dirs = np.stack([np.cos(self.angles), np.sin(self.angles),
                                      np.zeros_like(self.angles)], axis=1)
 

@@ -27,6 +27,7 @@ from pybullet_utils import bullet_client
 from ...core import seeding
 from ...core.timebase import ratio
 from ..observation import Observation, Pose, StepInfo, wrap_angle
+from ..protocol import InProcessWorld
 from .bodies import ArenaBodies, RobotBody, build_arena, hide_cues, link_pose, load_robot_body
 from .sensors import Camera, Imu, Lidar, Odometry
 from ..spec import ArenaSpec, RobotSpec, load_arena, load_robot
@@ -34,7 +35,7 @@ from ..spec import ArenaSpec, RobotSpec, load_arena, load_robot
 RESET_OPTIONS = ("bumpers", "start", "cue_offset_deg", "cues_off_at_s")
 
 
-class World:
+class World(InProcessWorld):
     """The arena, the robot and its sensors in one pybullet client (DIRECT unless ``gui``)."""
 
     def __init__(self, arena: ArenaSpec | str | Path = "open_field",
@@ -66,26 +67,11 @@ class World:
     # ------------------------------------------------------------------ lifecycle
 
     @property
-    def control_period_s(self) -> float:
-        return self.robot_spec.physics.control_period_s
-
-    @property
-    def sensor_periods(self) -> dict[str, float]:
-        """Sampling period (s) of each sensor."""
-        s = self.robot_spec
-        return {"lidar": s.lidar.period_s, "camera": s.camera.period_s, "imu": s.imu.period_s,
-                "odometry": s.physics.control_period_s}
-
-    @property
     def last(self) -> tuple[Observation, StepInfo]:
         """The most recent observation and its ground truth (from ``reset`` or ``step``)."""
         if self._last is None:
             raise RuntimeError("call reset(seed) first")
         return self._last
-
-    @property
-    def t(self) -> float:
-        return self.tick * self.control_period_s
 
     def reset(self, seed: int, options: dict | None = None) -> tuple[Observation, StepInfo]:
         """Rebuild the world from scratch and return the observation at t = 0 with its info.
@@ -170,18 +156,6 @@ class World:
         self.close()
 
     # ------------------------------------------------------------------ stepping
-
-    def start_step(self, left: float, right: float) -> None:
-        """Step now; :meth:`result` hands back what it produced."""
-        if self._pending is not None:
-            raise RuntimeError("start_step() twice without result()")
-        self._pending = self.step(left, right)
-
-    def result(self) -> tuple[Observation, StepInfo]:
-        out, self._pending = self._pending, None
-        if out is None:
-            raise RuntimeError("result() without a started step")
-        return out
 
     def timing(self) -> dict[str, float]:
         """Wall time spent in each part so far (benchmarks)."""
