@@ -22,6 +22,7 @@ from .core.resources import resolve
 from .core.signals import StopRequest, exit_code, signal_name
 from .results import store
 from .tasks import get_task, kinds
+from .worlds import DEFAULT_WORLD
 
 OTHER_FILES = ("arena", "robot", "circuit", "bindings")
 DEFAULT_EXPERIMENT = "associative_learning"
@@ -83,7 +84,7 @@ def _canonical(obj):
 EXECUTION_KEYS = ("parallel",)
 # keys added after runs were first hashed, left out of the hash at their default so that a
 # run made before them keeps its hash (and a sweep folder of it resumes): name -> default
-HASH_NEUTRAL_DEFAULTS = {"world": "pybullet"}
+HASH_NEUTRAL_DEFAULTS = {"world": DEFAULT_WORLD}
 
 
 def config_hash(cfg, files, seed: int) -> str:

@@ -36,6 +36,8 @@ from typing import Callable, Protocol, runtime_checkable
 
 import numpy as np
 
+from ..core.registry import load_entry
+
 BACKENDS = {"brian2": "snn_rat.backends.brian2:Brian2Backend",
             "fixed_point": "snn_rat.backends.fixed_point:FixedPointBackend",
             "loihi2": "snn_rat.backends.loihi2:Loihi2Backend"}
@@ -88,13 +90,8 @@ def make_backend(name: str, spec, *, dt_s: float | None = None, **options) -> Ba
     """Build backend ``name`` (a key of :data:`BACKENDS`, after :func:`resolve_backend`
     with ``options["fmt"]``) for ``spec``; ``options`` go to its constructor (the
     :data:`FROM_NIR` backends: ``graph``, ``fmt``, ``seed``, ``tick_period_s``)."""
-    name = resolve_backend(name, options.get("fmt"))
-    try:
-        target = BACKENDS[name]
-    except KeyError:
-        raise ValueError(f"unknown backend {name!r}; known: {', '.join(sorted(BACKENDS))}") from None
-    module, _, cls = target.partition(":")
-    return getattr(importlib.import_module(module), cls)(spec, dt_s=dt_s, **options)
+    cls = load_entry(BACKENDS, resolve_backend(name, options.get("fmt")), "backend")
+    return cls(spec, dt_s=dt_s, **options)
 
 
 def prepare_worker() -> None:
@@ -108,6 +105,6 @@ def prepare_worker() -> None:
 def __getattr__(name):
     # the [fixed_point] table's dataclass, for the experiment's schema, without importing
     # the backend's module before it is asked for
-    if name in ("FixedPointFormat", "WIDE"):
+    if name == "FixedPointFormat":
         return getattr(importlib.import_module(".fixed_point", __name__), name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

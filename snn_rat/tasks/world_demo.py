@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..core.config import to_dict
-from ..worlds import WORLDS
+from ..worlds import DEFAULT_WORLD, WORLDS
 from ..worlds.observation import Observation, StepInfo, wrap_angle
 from .base import Task, load_world_files
 
@@ -54,7 +54,7 @@ class WorldDemoExperiment:
     seed: int = 0
     arena: str = "open_field"
     robot: str = "rat_bot"
-    world: str = "pybullet"            # the world engine (snn_rat.worlds.WORLDS), run in this process
+    world: str = DEFAULT_WORLD         # the world engine (snn_rat.worlds.WORLDS), run in this process
     bindings: str = "associative"
     set: tuple[str, ...] = ()
     gui: bool = False

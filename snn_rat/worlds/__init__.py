@@ -11,8 +11,7 @@ protocol (:func:`check_world`).  An experiment names its engine with ``world = "
 
 from __future__ import annotations
 
-import importlib
-
+from ..core.registry import load_entry
 from .check import check_world
 from .observation import CameraFrame, ImuReading, LidarScan, Observation, Pose, StepInfo, vibration, wrap_angle
 from .protocol import WorldProtocol
@@ -26,12 +25,7 @@ DEFAULT_WORLD = "pybullet"
 def make_world(engine: str, arena, robot, urdf, **options):
     """The world of engine ``engine`` (a key of :data:`WORLDS`) for ``arena`` and ``robot``;
     ``options`` go to the engine's factory (pybullet: ``parallel``, ``gui``)."""
-    try:
-        target = WORLDS[engine]
-    except KeyError:
-        raise ValueError(f"unknown world engine {engine!r}; known: {', '.join(sorted(WORLDS))}") from None
-    module, _, name = target.partition(":")
-    return getattr(importlib.import_module(module), name)(arena, robot, urdf, **options)
+    return load_entry(WORLDS, engine, "world engine")(arena, robot, urdf, **options)
 
 
 __all__ = ["CameraFrame", "DEFAULT_WORLD", "ImuReading", "LidarScan", "Observation", "Pose", "StepInfo", "WORLDS",

@@ -33,9 +33,10 @@ class WorldProtocol(Protocol):
 
 class InProcessWorld:
     """What a world stepped in the caller's process shares: the control period and the
-    sensor periods from its ``robot_spec``, the time of its ``tick``, and the protocol's
-    two halves over its own ``step(left, right)`` (``start_step`` steps at once,
-    ``result`` hands the step back).  The pybullet and the kinematic engines both use it."""
+    sensor periods from its ``robot_spec``, the time of its ``tick``, the protocol's two
+    halves over its own ``step(left, right)`` (``start_step`` steps at once, ``result``
+    hands the step back), and ``with world:`` closing it.  The pybullet and the kinematic
+    engines both use it."""
 
     robot_spec = None   # a snn_rat.worlds.spec.RobotSpec, set by the world
     tick = 0
@@ -58,6 +59,15 @@ class InProcessWorld:
 
     def step(self, left: float, right: float) -> tuple[Observation, StepInfo]:
         raise NotImplementedError
+
+    def close(self) -> None:
+        raise NotImplementedError
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
 
     def start_step(self, left: float, right: float) -> None:
         """Step now; :meth:`result` hands back what it produced."""

@@ -11,7 +11,7 @@ from ...model.quantize import MAX_BITS, MIN_BITS
 from ...perception.localisation import MODES as LOCALISATION_MODES
 from ...perception.localisation import LocaliserSpec
 from ...results.schema import Stream
-from ...worlds import WORLDS
+from ...worlds import DEFAULT_WORLD, WORLDS
 
 
 KINDS = ("closed_loop", "associative_learning")
@@ -79,7 +79,7 @@ class ClosedLoopExperiment:
     seed: int = 0
     arena: str = "open_field"
     robot: str = "rat_bot"
-    world: str = "pybullet"            # the world engine (snn_rat.worlds.WORLDS)
+    world: str = DEFAULT_WORLD         # the world engine (snn_rat.worlds.WORLDS)
     circuit: str = "associative"
     bindings: str = "associative"      # experiments/bindings/<name>.toml: sensors -> neurons -> actuators
     # the neural simulator (snn_rat.backends.BACKENDS): "brian2" (float), "fixed_point" (chip

@@ -115,12 +115,6 @@ class KinematicWorld(InProcessWorld):
     def close(self) -> None:
         self._last = None
 
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
-
     # ------------------------------------------------------------------ motion
 
     def step(self, left: float, right: float) -> tuple[Observation, StepInfo]:

@@ -149,12 +149,6 @@ class World(InProcessWorld):
                 pass
             self.client = None
 
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
-
     # ------------------------------------------------------------------ stepping
 
     def timing(self) -> dict[str, float]:
