@@ -34,31 +34,13 @@ import sys
 import tempfile
 from pathlib import Path
 
-import numpy as np
-
 ROOT = Path(__file__).resolve().parent.parent
 REF = ROOT / "tests" / "reference"
 sys.path.insert(0, str(REF))
 
-from make_reference import CASES, SHORT  # noqa: E402
-from reference_compare import KINDS, SUMMARY_ATOL, SUMMARY_RTOL, compare_run_tagged, is_discrete, kind_of  # noqa: E402
-
-WORKER = """
-import json, sys
-from pathlib import Path
-sys.path.insert(0, {ref!r})
-import numpy as np
-from make_reference import SHORT, folder_arrays, platform, run_case
-import make_reference
-name, seed, root, full = sys.argv[1], int(sys.argv[2]), Path(sys.argv[3]), sys.argv[4] == "1"
-if full:
-    make_reference.SHORT[name] = ["record_sensors=false"]
-digest = run_case(name, seed, root)
-np.savez_compressed(root / "arrays.npz", **folder_arrays(root / f"{{name}}-{{seed}}"))
-digest["platform"] = platform()
-(root / "digest.json").write_text(json.dumps(digest))
-"""
-
+from make_reference import CASES, SHORT, run_case_elsewhere  # noqa: E402
+from reference_compare import (KINDS, SUMMARY_ATOL, SUMMARY_RTOL, compare_run_tagged, float_moves,  # noqa: E402
+                              is_discrete, kind_of, value_moves)
 
 def configs() -> list[tuple[str, dict, str | None]]:
     """(label, environment changes, brian_preferences text or None)."""
@@ -93,25 +75,8 @@ def run(name: str, seed: int, full: bool, changes: dict, prefs: str | None, cach
         cwd.mkdir()
         if prefs is not None:
             (cwd / "brian_preferences").write_text(prefs + f"codegen.runtime.cython.cache_dir = {str(cache)!r}\n")
-        out = tmp / "out"
-        out.mkdir()
-        subprocess.run([sys.executable, "-c", WORKER.format(ref=str(REF)), name, str(seed), str(out),
-                        "1" if full else "0"], cwd=cwd, env=env, check=True, stdout=subprocess.DEVNULL)
-        digest = json.loads((out / "digest.json").read_text())
-        with np.load(out / "arrays.npz", allow_pickle=False) as data:
-            arrays = {k: data[k] for k in data.files}
-    return digest, arrays
-
-
-def floats_of(obj, path=""):
-    if isinstance(obj, dict):
-        for k, v in obj.items():
-            yield from floats_of(v, f"{path}.{k}")
-    elif isinstance(obj, list):
-        for k, v in enumerate(obj):
-            yield from floats_of(v, f"{path}[{k}]")
-    elif isinstance(obj, float):
-        yield path, obj
+        return run_case_elsewhere(name, seed, tmp, overrides=["record_sensors=false"] if full else None,
+                                  with_platform=True, env=env, cwd=cwd)
 
 
 def spread(ref: tuple[dict, dict], got: tuple[dict, dict]) -> dict:
@@ -120,24 +85,15 @@ def spread(ref: tuple[dict, dict], got: tuple[dict, dict]) -> dict:
     tagged = compare_run_tagged(rd, ra, gd, ga, bitwise=False)
     out = {"discrete": [m for k, m in tagged if k == "discrete"], "beyond": [m for k, m in tagged if k == "float"],
            "kinds": {}}
-    for key, want in ra.items():
-        if is_discrete(key, want) or key not in ga or ga[key].shape != want.shape:
-            continue
-        w, g = want.astype(float), ga[key].astype(float)
-        ok = np.isfinite(w) & np.isfinite(g)
-        if not ok.any():
-            continue
-        with np.errstate(invalid="ignore"):
-            d = np.abs(g - w)[ok]
-        rel = d / np.maximum(np.abs(w[ok]), 1e-300)
+    for key in ra:   # every kind of float array, moved or not
+        if not is_discrete(key, ra[key]) and key in ga:
+            out["kinds"].setdefault(kind_of(key).name, (0.0, 0.0, 0))
+    for key, (a, r, n) in float_moves(ra, ga).items():
         k = kind_of(key).name
-        a, r, n = out["kinds"].get(k, (0.0, 0.0, 0))
-        out["kinds"][k] = (max(a, float(d.max())), max(r, float(rel[d > 0].max()) if (d > 0).any() else r),
-                           n + int((d > 0).sum()))
-    sa, sg = dict(floats_of(rd["summary"])), dict(floats_of(gd["summary"]))
-    diffs = [(abs(sg[k] - v), abs(sg[k] - v) / max(abs(v), 1e-300)) for k, v in sa.items()
-             if k in sg and np.isfinite(v) and np.isfinite(sg[k]) and sg[k] != v]
-    out["summary"] = (max(d[0] for d in diffs) if diffs else 0.0, max(d[1] for d in diffs) if diffs else 0.0,
+        a0, r0, n0 = out["kinds"][k]
+        out["kinds"][k] = (max(a0, a), max(r0, r), n0 + n)
+    diffs = value_moves(rd["summary"], gd["summary"])
+    out["summary"] = (max((d for _, d, _ in diffs), default=0.0), max((r for _, _, r in diffs), default=0.0),
                       len(diffs))
     return out
 

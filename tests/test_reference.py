@@ -86,6 +86,11 @@ def test_the_comparison_names_a_moved_spike_and_a_float_out_of_tolerance():
     ulp = _case([0.001, 0.002, 0.004], [0, 1, 1], [0.1, np.nextafter(0.2, 1.0), 0.3])
     assert any("not bit for bit" in p and "index 1 (t = 0.050 s)" in p for p in compare_run(*ref, *ulp, bitwise=True))
     assert compare_run(*ref, *ulp, bitwise=False) == []
+    from reference_compare import float_moves, value_moves
+
+    (key, (largest, rel, n)), = float_moves(ref[1], ulp[1]).items()
+    assert key == "phase_a/tick_pose_x" and n == 1 and 0 < largest < 1e-15 and 0 < rel < 1e-15
+    assert float_moves(ref[1], ref[1]) == {}
     far = _case([0.001, 0.002, 0.004], [0, 1, 1], [0.1, 0.2 + 1e-6, 0.3])
     assert any("beyond the pose tolerance" in p for p in compare_run(*ref, *far, bitwise=False))
     # the summary: an integer exactly, a float within its tolerance elsewhere
@@ -93,6 +98,7 @@ def test_the_comparison_names_a_moved_spike_and_a_float_out_of_tolerance():
     assert compare_run(*ref, *count, bitwise=False) == ["summary.spikes.motion: recorded 3, now 4"]
     w = _case([0.001, 0.002, 0.004], [0, 1, 1], [0.1, 0.2, 0.3], weight=0.5 + 1e-15)
     assert compare_run(*ref, *w, bitwise=False) == []
+    assert [k for k, _, _ in value_moves(ref[0]["summary"], w[0]["summary"])] == ["weight_end"]
     assert compare_run(*ref, *w, bitwise=True) == [f"summary.weight_end: recorded 0.5, now {0.5 + 1e-15!r}"]
     # infinities: exactly, in the summary and in the arrays (a last bit beside an inf is found where it is)
     inf = _case([0.001, 0.002, 0.004], [0, 1, 1], [0.1, 0.2, 0.3], weight=math.inf)

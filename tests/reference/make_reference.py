@@ -37,11 +37,13 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
+import sys
 import tempfile
 from pathlib import Path
 
 import numpy as np
 
+HERE = Path(__file__).resolve().parent
 # the closed-loop cases keep no raw sensors (record_sensors): the reference pins what the
 # loop computes, which recording the raw readings leaves as it is
 NO_RAW = ["record_sensors=false"]
@@ -86,7 +88,10 @@ def digest_folder(folder: Path) -> dict:
     return {"summary": strip_wall_clock(summary), "events": events, "arrays": arrays}
 
 
-def run_case(name: str, seed: int, root: Path) -> dict:
+def run_case(name: str, seed: int, root: Path, overrides=None, experiment=None) -> dict:
+    """Run case ``name`` into ``root/<name>-<seed>`` and return its digests: the bundled
+    experiment ``name`` (or the file ``experiment``) with ``overrides`` (by default the
+    case's :data:`SHORT` ones); the world demo through the command line, as it has always run."""
     out = Path(root) / f"{name}-{seed}"
     if name == "world_demo":
         from snn_rat.cli import main
@@ -95,11 +100,36 @@ def run_case(name: str, seed: int, root: Path) -> dict:
     else:
         import snn_rat
 
-        snn_rat.run_experiment(name, out=out, seed=seed, overrides=SHORT[name], figures=False)
+        snn_rat.run_experiment(experiment or name, out=out, seed=seed, figures=False,
+                               overrides=SHORT[name] if overrides is None else list(overrides))
     return digest_folder(out)
 
 
-HERE = Path(__file__).resolve().parent
+def dump_case(name: str, seed: int, root: Path, overrides=None, experiment=None, with_platform: bool = False) -> None:
+    """:func:`run_case`, keeping in ``root`` its digests (``digest.json``, with this
+    process's :func:`platform` if asked) and its arrays (``arrays.npz``)."""
+    root = Path(root)
+    digest = run_case(name, seed, root, overrides, experiment)
+    save_arrays(root / "arrays.npz", folder_arrays(root / f"{name}-{seed}"))
+    if with_platform:
+        digest["platform"] = platform()
+    (root / "digest.json").write_text(json.dumps(digest))
+
+
+def run_case_elsewhere(name: str, seed: int, root: Path, *, overrides=None, experiment=None,
+                       with_platform: bool = False, env: dict | None = None, cwd=None) -> tuple[dict, dict]:
+    """:func:`dump_case` in a fresh interpreter (environment ``env``, working directory
+    ``cwd``: another numpy dispatch, a ``brian_preferences`` file, another checkout on
+    ``PYTHONPATH``), then ``(digests, arrays)`` read back."""
+    import subprocess
+
+    args = json.dumps([name, seed, str(root), overrides, None if experiment is None else str(experiment),
+                       with_platform])
+    code = (f"import json, sys; sys.path.insert(0, {str(HERE)!r}); from make_reference import dump_case; "
+            "dump_case(*json.loads(sys.argv[1]))")
+    subprocess.run([sys.executable, "-c", code, args], env=env, cwd=cwd, check=True, stdout=subprocess.DEVNULL)
+    return json.loads((Path(root) / "digest.json").read_text()), load_arrays(Path(root) / "arrays.npz")
+
 
 
 def platform() -> dict:

@@ -220,6 +220,45 @@ def compare_values(path: str, want, got, bitwise: bool) -> list[tuple[str, str]]
     return [("float", msg + ("" if bitwise else f" (beyond rtol {SUMMARY_RTOL:g}, atol {SUMMARY_ATOL:g})"))]
 
 
+def float_leaves(obj, path: str = ""):
+    """``(dotted path, value)`` of every float in a summary or an event list."""
+    if isinstance(obj, dict):
+        for k, v in obj.items():
+            yield from float_leaves(v, f"{path}.{k}" if path else k)
+    elif isinstance(obj, list):
+        for k, v in enumerate(obj):
+            yield from float_leaves(v, f"{path}[{k}]")
+    elif isinstance(obj, float):
+        yield path, obj
+
+
+def float_moves(ref_arrays: dict, got_arrays: dict) -> dict[str, tuple[float, float, int]]:
+    """How far every float array that is not bit for bit the same moved: ``key ->
+    (largest |difference|, largest relative difference, values that differ)`` over the
+    values finite on both sides (discrete arrays, and arrays of another shape, are
+    :func:`compare_run_tagged`'s)."""
+    out = {}
+    for key in sorted(set(ref_arrays) & set(got_arrays)):
+        w, g = ref_arrays[key], got_arrays[key]
+        if is_discrete(key, w) or w.shape != g.shape or w.tobytes() == g.tobytes():
+            continue
+        w, g = w.astype(float), g.astype(float)
+        ok = np.isfinite(w) & np.isfinite(g)
+        d = np.abs(g[ok] - w[ok])
+        moved = d > 0
+        rel = d[moved] / np.maximum(np.abs(w[ok][moved]), 1e-300)
+        out[key] = (float(d.max()) if d.size else 0.0, float(rel.max()) if rel.size else 0.0, int(moved.sum()))
+    return out
+
+
+def value_moves(ref: dict | list, got: dict | list) -> list[tuple[str, float, float]]:
+    """``(path, |difference|, relative difference)`` of every finite float of a summary or
+    an event list that moved."""
+    a, b = dict(float_leaves(ref)), dict(float_leaves(got))
+    return [(k, abs(b[k] - v), abs(b[k] - v) / max(abs(v), 1e-300)) for k, v in a.items()
+            if k in b and math.isfinite(v) and math.isfinite(b[k]) and b[k] != v]
+
+
 def compare_run_tagged(ref: dict, ref_arrays: dict, got: dict, got_arrays: dict,
                        bitwise: bool) -> list[tuple[str, str]]:
     """Every difference between a recorded case and this run as ``(kind, message)``,

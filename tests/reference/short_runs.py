@@ -17,7 +17,6 @@ here what its re-recording commit must name.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import subprocess
 import sys
@@ -25,31 +24,12 @@ import tempfile
 import tomllib
 from pathlib import Path
 
-import numpy as np
-
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent.parent
 sys.path.insert(0, str(HERE))
 
-from reference_compare import compare_run_tagged, is_discrete  # noqa: E402
-
-WORKER = r"""
-import json, sys
-from pathlib import Path
-sys.path.insert(0, {here!r})
-import numpy as np
-from make_reference import digest_folder, folder_arrays
-import snn_rat
-from snn_rat.cli import main
-path, out, seed, overrides = Path(sys.argv[1]), Path(sys.argv[2]), int(sys.argv[3]), json.loads(sys.argv[4])
-if path.stem == "world_demo":
-    assert main(["world", "--out", str(out / "run"), "--seed", str(seed)]) == 0
-else:
-    snn_rat.run_experiment(str(path), out=out / "run", seed=seed, overrides=overrides, figures=False)
-np.savez_compressed(out / "arrays.npz", **folder_arrays(out / "run"))
-(out / "digest.json").write_text(json.dumps(digest_folder(out / "run")))
-"""
-
+from make_reference import run_case_elsewhere  # noqa: E402
+from reference_compare import compare_run_tagged, float_moves, value_moves  # noqa: E402
 
 def short_overrides(path: Path) -> list[str]:
     cfg = tomllib.loads(path.read_text())
@@ -63,24 +43,8 @@ def run_tree(tree: Path, name: str, seed: int, tmp: Path) -> tuple[dict, dict]:
     path = tree / "experiments" / f"{name}.toml"
     out = tmp / f"{tree.name}-{name}-{seed}"
     out.mkdir(parents=True)
-    env = dict(os.environ, PYTHONPATH=str(tree))
-    subprocess.run([sys.executable, "-c", WORKER.format(here=str(HERE)), str(path), str(out), str(seed),
-                    json.dumps(short_overrides(path))], env=env, check=True, cwd=tmp,
-                   stdout=subprocess.DEVNULL)
-    with np.load(out / "arrays.npz", allow_pickle=False) as data:
-        arrays = {k: data[k] for k in data.files}
-    return json.loads((out / "digest.json").read_text()), arrays
-
-
-def _floats(obj, path=""):
-    if isinstance(obj, dict):
-        for k, v in obj.items():
-            yield from _floats(v, f"{path}.{k}" if path else k)
-    elif isinstance(obj, list):
-        for k, v in enumerate(obj):
-            yield from _floats(v, f"{path}[{k}]")
-    elif isinstance(obj, float):
-        yield path, obj
+    return run_case_elsewhere(name, seed, out, overrides=short_overrides(path), experiment=path,
+                              env=dict(os.environ, PYTHONPATH=str(tree)), cwd=tmp)
 
 
 def moved(a: tuple[dict, dict], b: tuple[dict, dict]) -> tuple[list[str], list[str]]:
@@ -88,20 +52,9 @@ def moved(a: tuple[dict, dict], b: tuple[dict, dict]) -> tuple[list[str], list[s
     (ad, aa), (bd, ba) = a, b
     tagged = compare_run_tagged(ad, aa, bd, ba, bitwise=False)
     discrete = [m for kind, m in tagged if kind == "discrete"]
-    floats = []
-    for key in sorted(set(aa) & set(ba)):
-        x, y = aa[key], ba[key]
-        if is_discrete(key, x) or x.shape != y.shape or x.tobytes() == y.tobytes():
-            continue
-        with np.errstate(invalid="ignore"):
-            d = np.abs(x.astype(float) - y.astype(float))
-        floats.append(f"{key} {np.nanmax(d):.2g}")
+    floats = [f"{key} {largest:.2g}" for key, (largest, _, _) in float_moves(aa, ba).items()]
     for part in ("summary", "events"):
-        fa, fb = dict(_floats(ad[part])), dict(_floats(bd[part]))
-        for k, v in fa.items():
-            w = fb.get(k)
-            if isinstance(w, float) and w != v and not (v != v and w != w):
-                floats.append(f"{part}.{k} {abs(w - v):.2g}")
+        floats += [f"{part}.{k} {d:.2g}" for k, d, _ in value_moves(ad[part], bd[part])]
     beyond = [m for kind, m in tagged if kind == "float"]
     return discrete, floats + [f"BEYOND THE TOLERANCE: {m}" for m in beyond]
 
