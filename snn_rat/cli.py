@@ -38,7 +38,7 @@ def cmd_plot(args) -> int:
 
 
 def cmd_export_nir(args) -> int:
-    from .export.common import check_output, partial_note, require_whole
+    from .export.common import check_output, held_phases, partial_note, require_whole
     from .export.nir import decode_metadata, run_snapshot, to_nir, write
     from .model.circuit import load_circuit
     from .model.quantize import MAX_BITS, MIN_BITS
@@ -55,7 +55,7 @@ def cmd_export_nir(args) -> int:
     if run is not None:
         require_whole(run, args.partial, need_phases=False)
         spec, weights, source = run_snapshot(run, args.at)
-        note = partial_note(run, [p for p in run.phases if "tick_t" in run.phase(p) and len(run.phase(p).t)])
+        note = partial_note(run, held_phases(run))
         if note:
             source = {**source, "partial": note}
     else:
@@ -108,9 +108,9 @@ def cmd_export_run(args) -> int:
 
 def _say_partial(run) -> None:
     """For a ``--partial`` export, what it holds and what the run lacks (on stderr)."""
-    from .export.common import partial_note
+    from .export.common import held_phases, partial_note
 
-    note = partial_note(run, [p for p in run.phases if len(run.phase(p).t)])
+    note = partial_note(run, held_phases(run))
     if note:
         print(f"snn-rat: {note}", file=sys.stderr)
 

@@ -74,15 +74,17 @@ def check_output(path: str | Path, force: bool, run_dir: str | Path | None = Non
     return path
 
 
+def held_phases(run: Run) -> list[str]:
+    """The run's phases that hold recorded ticks, in order (what an export of it holds)."""
+    return [p for p in run.phases if "tick_t" in run.phase(p) and len(run.phase(p).t)]
+
+
 def require_whole(run: Run, partial: bool, need_phases: bool = True) -> list[str]:
     """What the run lacks (:meth:`Run.missing`); a run that lacks anything is refused
     unless ``partial``, naming what is missing and the phases it holds.  With
     ``need_phases``, a run without a phase of recorded ticks is refused, ``partial`` or not."""
     missing = run.missing()
-    if need_phases:
-        held = require_phases(run)
-    else:
-        held = [p for p in run.phases if "tick_t" in run.phase(p) and len(run.phase(p).t)]
+    held = require_phases(run) if need_phases else held_phases(run)
     if missing and not partial:
         raise ExportError(f"{run.path}: not a whole run: {'; '.join(missing)}; nothing written "
                           f"(--partial exports what it holds: phases {', '.join(held) or 'none'})")
@@ -107,7 +109,7 @@ def require_phases(run: Run) -> list[str]:
         for key in ("tick_t", "tick_x", "tick_y", "spike_i", "spike_t", "neuron_names"):
             if key not in view:
                 raise RunError(f"{view.path}: no array {key!r}; not a closed-loop phase file")
-    phases = [p for p in run.phases if len(run.phase(p).t) > 0]
+    phases = held_phases(run)
     if not phases:
         raise ExportError(f"{run.path}: no closed-loop phase with recorded ticks (phase_<name>.npz); "
                           "nothing to export" + (f" (not a whole run: {'; '.join(run.missing())})"
