@@ -43,25 +43,19 @@ from reference_compare import (KINDS, SUMMARY_ATOL, SUMMARY_RTOL, compare_run_ta
                               is_discrete, kind_of, value_moves)
 
 def configs() -> list[tuple[str, dict, str | None]]:
-    """(label, environment changes, brian_preferences text or None)."""
+    """(label, environment changes, the -march Brian2 builds for or None for its own)."""
     env = os.environ
     if "OPENBLAS_CORETYPE" in env:
         blas = {"OPENBLAS_CORETYPE": None, "OPENBLAS_L2_SIZE": None}
     else:
         blas = {"OPENBLAS_CORETYPE": "Haswell"}
-    from snn_rat.core.machine import numpy_simd
+    from snn_rat.core.machine import other_simd_groups
 
-    on = numpy_simd()["dispatched"]
-    off = [f for f in on if f.startswith("AVX512")] or [f for f in on if f in ("AVX2", "FMA3")]
-    import brian2
-
-    flags = [f for f in brian2.prefs["codegen.cpp.extra_compile_args_gcc"] if not f.startswith("-march=")]
-    prefs = f"codegen.cpp.extra_compile_args_gcc = {flags + ['-march=x86-64-v2']!r}\n"
     return [("as set", {}, None), ("other BLAS", blas, None),
-            ("other SIMD + x86-64-v2", {"NPY_DISABLE_CPU_FEATURES": " ".join(off)}, prefs)]
+            ("other SIMD + x86-64-v2", {"NPY_DISABLE_CPU_FEATURES": " ".join(other_simd_groups())}, "x86-64-v2")]
 
 
-def run(name: str, seed: int, full: bool, changes: dict, prefs: str | None, cache: Path) -> tuple[dict, dict]:
+def run(name: str, seed: int, full: bool, changes: dict, march: str | None, cache: Path) -> tuple[dict, dict]:
     env = dict(os.environ)
     for k, v in changes.items():
         if v is None:
@@ -73,8 +67,10 @@ def run(name: str, seed: int, full: bool, changes: dict, prefs: str | None, cach
         tmp = Path(tmp)
         cwd = tmp / "cwd"
         cwd.mkdir()
-        if prefs is not None:
-            (cwd / "brian_preferences").write_text(prefs + f"codegen.runtime.cython.cache_dir = {str(cache)!r}\n")
+        if march is not None:
+            from snn_rat.backends.brian2 import preferences_for_march
+
+            (cwd / "brian_preferences").write_text(preferences_for_march(march, cache))
         return run_case_elsewhere(name, seed, tmp, overrides=["record_sensors=false"] if full else None,
                                   with_platform=True, env=env, cwd=cwd)
 
@@ -128,8 +124,8 @@ def main(argv=None) -> int:
         for name, seed, full in cases:
             label = f"{name}{' (whole experiment)' if full else ''}"
             base = run(name, seed, full, {}, None, Path(cache))
-            for cfg_label, changes, prefs in cfgs[1:]:
-                other = run(name, seed, full, changes, prefs, Path(cache) / "cython")
+            for cfg_label, changes, march in cfgs[1:]:
+                other = run(name, seed, full, changes, march, Path(cache) / "cython")
                 s = spread(base, other)
                 kernels = ", ".join(sorted({b["architecture"] for b in other[0]["platform"]["blas"]}))
                 cfg_label = f"{cfg_label} (OpenBLAS {kernels}; numpy up to {other[0]['platform']['numpy_simd']['dispatched'][-1]})"

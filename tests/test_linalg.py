@@ -55,10 +55,9 @@ print(json.dumps({"dot": dot(x, y).hex(), "mm": matmul(a, b).tobytes().hex(),
 
 def test_the_same_bits_under_another_numpy_simd_dispatch():
     """numpy's AVX-512 (or AVX2) loops turned off: the helpers' bits do not move."""
-    from snn_rat.core.machine import numpy_simd
+    from snn_rat.core.machine import other_simd_groups
 
-    on = numpy_simd()["dispatched"]
-    off = [f for f in on if f.startswith("AVX512")] or [f for f in on if f in ("AVX2", "FMA3")]
+    off = other_simd_groups()
     if not off:
         pytest.skip("numpy dispatches neither AVX-512 nor AVX2 loops on this CPU")
     out = []

@@ -101,6 +101,15 @@ def build_fingerprint() -> dict:
             "CC": os.environ.get("CC"), "CXX": os.environ.get("CXX"), **_compiler(flags)}
 
 
+def preferences_for_march(march: str, cache_dir) -> str:
+    """The text of a ``brian_preferences`` file that builds Brian2's code with
+    ``-march=MARCH`` in place of the ``-march`` of its compile flags, into ``cache_dir``
+    (a cache of its own: Brian2 keys its cache by the code, not by the flags)."""
+    flags = [f for f in b2.prefs["codegen.cpp.extra_compile_args_gcc"] if not f.startswith("-march=")]
+    return (f"codegen.cpp.extra_compile_args_gcc = {flags + [f'-march={march}']!r}\n"
+            f"codegen.runtime.cython.cache_dir = {str(cache_dir)!r}\n")
+
+
 def _compiler(flags: list[str]) -> dict:
     """The C++ compiler Python builds extensions with (``sysconfig``'s ``CXX``), its version,
     and the target its ``-march`` flag resolves to on this CPU (``-march=native`` names a

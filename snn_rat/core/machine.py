@@ -37,6 +37,14 @@ def numpy_simd() -> dict:
             "dispatched": [f for f in __cpu_dispatch__ if __cpu_features__.get(f)]}
 
 
+def other_simd_groups() -> list[str]:
+    """numpy's SIMD groups to turn off (``NPY_DISABLE_CPU_FEATURES``) for another dispatch
+    on this CPU: the AVX-512 groups it runs, else AVX2 and FMA3; empty when it runs
+    neither."""
+    on = numpy_simd()["dispatched"]
+    return [f for f in on if f.startswith("AVX512")] or [f for f in on if f in ("AVX2", "FMA3")]
+
+
 def blas() -> list[dict]:
     """Every BLAS loaded in this process (numpy's, scipy's and OpenCV's once imported), each
     once, sorted: library, version and the core type its kernels were chosen for; empty
