@@ -17,7 +17,7 @@ from ..model.circuit import CircuitSpec, LifParams
 from ..spatial import GridCell
 from ..spatial.grid import GridPopulation
 from ..spatial.place import PlaceCell
-from .bindings import Bindings
+from .bindings import Bindings, InputBinding
 from .coding import drive, ramp_rate
 
 
@@ -28,8 +28,8 @@ class Encoder:
     n: int
     grid_idx: np.ndarray
     grid_cells: tuple[GridCell, ...]
-    vibration: tuple[tuple[int, tuple[float, float, float, float]], ...]   # index, ramp
-    color: tuple[tuple[int, str, tuple[float, float, float, float]], ...]  # index, colour, ramp
+    vibration: tuple[tuple[int, InputBinding], ...]   # neuron index, its binding (a ramp)
+    color: tuple[tuple[int, InputBinding], ...]       # neuron index, its binding (colour, ramp)
     lif: tuple[LifParams, ...]
     dt_s: float | None = None   # the neurons' time step: drives for a neuron on that grid
 
@@ -40,11 +40,8 @@ class Encoder:
         b = bindings.inputs
         cells = tuple(GridCell(b[g].grid[0], math.radians(b[g].grid[1]), (b[g].grid[2], b[g].grid[3]),
                                kappa=b[g].kappa, zeta=b[g].zeta, r_max=b[g].rate_max_hz) for g in grids)
-        vib = tuple((spec.index(k), (b[k].threshold_m_s2, b[k].saturation_m_s2, b[k].rate_min_hz, b[k].rate_max_hz))
-                    for k in bindings.of_channel("vibration"))
-        col = tuple((spec.index(k), b[k].color, (b[k].fraction_min, b[k].fraction_max, b[k].rate_min_hz,
-                                                 b[k].rate_max_hz))
-                    for k in bindings.of_channel("color"))
+        vib = tuple((spec.index(k), b[k]) for k in bindings.of_channel("vibration"))
+        col = tuple((spec.index(k), b[k]) for k in bindings.of_channel("color"))
         return cls(n=len(spec.neurons), grid_idx=np.array([spec.index(g) for g in grids], dtype=int),
                    grid_cells=cells, vibration=vib, color=col,
                    lif=tuple(nrn.lif(spec.lif) for nrn in spec.neurons),
@@ -65,10 +62,11 @@ class Encoder:
         if len(self.grid_idx):
             r[self.grid_idx] = self._grid.rates(pose_xy)
         if vibration_on:
-            for k, ramp in self.vibration:
-                r[k] = ramp_rate(vibration_peak, *ramp)
-        for k, color, ramp in self.color:
-            r[k] = ramp_rate(color_fractions.get(color, 0.0), *ramp)
+            for k, b in self.vibration:
+                r[k] = ramp_rate(vibration_peak, b.threshold_m_s2, b.saturation_m_s2, b.rate_min_hz, b.rate_max_hz)
+        for k, b in self.color:
+            r[k] = ramp_rate(color_fractions.get(b.color, 0.0), b.fraction_min, b.fraction_max, b.rate_min_hz,
+                             b.rate_max_hz)
         return r
 
     def drives(self, rates: np.ndarray) -> np.ndarray:

@@ -11,7 +11,6 @@ from ...backends import FROM_NIR
 from ...interface.encoder import place_grid_inputs
 from ...core.config import ConfigError
 from ...core.timebase import is_multiple
-from ..base import load_world_files
 
 from .config import ClosedLoopExperiment
 
@@ -30,10 +29,14 @@ class Files:
 def resolve_files(exp: ClosedLoopExperiment, overrides: tuple[str, ...] = ()) -> Files:
     """Load the arena, robot, circuit and bindings the experiment names, with its own
     ``set`` and then the command line's overrides applied; check that they fit together."""
+    from ...interface.bindings import load_bindings
     from ...model.circuit import load_circuit
+    from ...worlds.spec import load_arena, load_robot
 
-    arena, robot, urdf, bindings = load_world_files(exp, overrides)
-    circuit = load_circuit(exp.circuit, tuple(exp.set) + tuple(overrides))
+    ov = tuple(exp.set) + tuple(overrides)
+    arena, (robot, urdf) = load_arena(exp.arena, ov), load_robot(exp.robot, ov)
+    bindings = load_bindings(exp.bindings, ov)
+    circuit = load_circuit(exp.circuit, ov)
     bindings.check_circuit(circuit, f"bindings {exp.bindings!r} with circuit {exp.circuit!r}")
     dt, key = (exp.dt_s, "dt_s") if exp.dt_s is not None else (circuit.dt_s, "circuit.dt_s")
     if not is_multiple(robot.physics.control_period_s, dt):
