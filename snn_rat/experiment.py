@@ -40,30 +40,11 @@ def _addresses_file(item: str) -> bool:
 
 def load_experiment(name: str | Path, overrides: tuple[str, ...] = (), *, resolved: bool = False):
     """Read and validate an experiment file (a path or a bundled name) and the files it
-    names; returns ``(config, path, task)``, and with ``resolved=True`` also the files it
-    names as loaded (what the task's ``check`` returns; ``None`` for a task without one)."""
-    path = resolve(name, "experiments")
-    raw = load_toml(path)
-    kind = raw.get("kind")
-    try:
-        task = get_task(kind)
-    except KeyError:
-        raise ConfigError(str(path), "kind", f"must be one of {kinds()} (got {kind!r})") from None
-    for item in overrides:
-        if _addresses_file(item) and _head(item) not in task.files:
-            raise ConfigError(f"--set {item}", item.split("=", 1)[0],
-                              f"addresses a {_head(item)} file, which a {kind!r} experiment does not use")
-    own = [o for o in overrides if not _addresses_file(o)]
-    raw = apply_overrides(raw, own, "", str(path))
-    source = f"{path} (with --set {' --set '.join(own)})" if own else str(path)
-    cfg = build(task.config, raw, source)
-    try:
-        files = task.check(cfg, tuple(o for o in overrides if _addresses_file(o))) if task.check else None
-    except ConfigError as exc:
-        if exc.source != "experiment":
-            raise
-        raise ConfigError(source, exc.key, exc.message) from None
-    return (cfg, path, task, files) if resolved else (cfg, path, task)
+    names (:func:`prepare`); returns ``(config, path, task)``, and with ``resolved=True``
+    also the files it names as loaded (what the task's ``check`` returns; ``None`` for a
+    task without one)."""
+    p = prepare(name, overrides)
+    return (p.cfg, p.path, p.task, p.files) if resolved else (p.cfg, p.path, p.task)
 
 
 def _canonical(obj):
@@ -174,10 +155,32 @@ class Prepared:
 
 
 def prepare(name: str | Path = DEFAULT_EXPERIMENT, overrides: tuple[str, ...] = ()) -> Prepared:
-    """Read and check an experiment file and every file it names, once
-    (:func:`load_experiment`), before any folder exists."""
-    cfg, path, task, files = load_experiment(name, tuple(overrides), resolved=True)
-    return Prepared(cfg, path, task, files, tuple(overrides))
+    """Read and check an experiment file and every file it names, once, before any folder
+    exists: the experiment's own keys with the overrides that address it applied, then
+    the task's ``check``, which loads the files it names with the others."""
+    overrides = tuple(overrides)
+    path = resolve(name, "experiments")
+    raw = load_toml(path)
+    kind = raw.get("kind")
+    try:
+        task = get_task(kind)
+    except KeyError:
+        raise ConfigError(str(path), "kind", f"must be one of {kinds()} (got {kind!r})") from None
+    for item in overrides:
+        if _addresses_file(item) and _head(item) not in task.files:
+            raise ConfigError(f"--set {item}", item.split("=", 1)[0],
+                              f"addresses a {_head(item)} file, which a {kind!r} experiment does not use")
+    own = [o for o in overrides if not _addresses_file(o)]
+    raw = apply_overrides(raw, own, "", str(path))
+    source = f"{path} (with --set {' --set '.join(own)})" if own else str(path)
+    cfg = build(task.config, raw, source)
+    try:
+        files = task.check(cfg, tuple(o for o in overrides if _addresses_file(o))) if task.check else None
+    except ConfigError as exc:
+        if exc.source != "experiment":
+            raise
+        raise ConfigError(source, exc.key, exc.message) from None
+    return Prepared(cfg, path, task, files, overrides)
 
 
 def run_experiment(name: str | Path = DEFAULT_EXPERIMENT, out: str | Path | None = None,

@@ -111,20 +111,8 @@ class ClosedLoop:
         raises :class:`PhaseFailed` with the ticks recorded before it.
         """
         n = int(round(duration_s / self.T))
-        self.backend.reset(weights=weights, learning=learning)
-        self.perception.reset()
-        obs0 = self.world.reset(world_seed, world_options)
-        if self.localiser is not None:
-            self.localiser.reset(known_start)
-        n_imu = n * ratio(self.T, self.world.sensor_periods["imu"]) + 16
-        self._phase = _PhaseState(
-            name=name, n=n, obs=obs0, rng=rng, vibration_on=vibration_on,
-            ticks={f: np.zeros(n) for f in self._fields},
-            weights=np.zeros((n, len(self.plastic_labels))),
-            counts=np.zeros((n, len(self.names)), dtype=np.int16),
-            rates=np.zeros((n, len(self.names)), dtype=np.float32),
-            imu_t=np.zeros(n_imu), imu_v=np.zeros(n_imu),
-            progress=progress, wall0=time.perf_counter())
+        self._phase = self._start(name, n, world_seed, rng, world_options, weights, learning, vibration_on,
+                                  progress, known_start)
         self._phase.stop = stop
         self._phase.respond_to = respond_to
         self._phase.sensors = SensorRecorder() if record_sensors else None
@@ -138,26 +126,50 @@ class ClosedLoop:
             failure = exc
         ps = self._phase
         self._phase = None
-        if ps.pending:
-            try:
-                last, _ = self.world.result()  # the step of the last tick; keeps the world's pipe in step
-                if ps.k == n and not (ps.stopped or hard or failure):  # its IMU samples end the phase's record
-                    ps.keep_imu(last)
-                    if ps.sensors is not None:
-                        ps.sensors.add_imu(last)
-            except Exception as exc:  # noqa: BLE001
-                failure = failure or exc
-            ps.pending = False
-        k = ps.k
-        if not hard and ps.n_counted < k:
-            ps.counts[k - 1] = self.backend.take_spike_counts()  # the spikes of the last tick
-        complete = k == n and not (ps.stopped or hard or failure)
+        failure = self._settle(ps, hard, failure)
+        complete = ps.k == n and not (ps.stopped or hard or failure)
         rec = self._record(ps, complete)
         if failure is not None:
             raise PhaseFailed(rec, failure) from failure
         if not complete:
             raise Interrupted(rec, signum=getattr(stop, "signum", None), hard=hard)
         return rec
+
+    def _start(self, name, n, world_seed, rng, world_options, weights, learning, vibration_on, progress,
+               known_start) -> "_PhaseState":
+        """Reset the backend, perception, world and localiser for a phase of ``n`` ticks and
+        return its state, with every record array allocated."""
+        self.backend.reset(weights=weights, learning=learning)
+        self.perception.reset()
+        obs0 = self.world.reset(world_seed, world_options)
+        if self.localiser is not None:
+            self.localiser.reset(known_start)
+        n_imu = n * ratio(self.T, self.world.sensor_periods["imu"]) + 16
+        return _PhaseState(
+            name=name, n=n, obs=obs0, rng=rng, vibration_on=vibration_on,
+            ticks={f: np.zeros(n) for f in self._fields},
+            weights=np.zeros((n, len(self.plastic_labels))),
+            counts=np.zeros((n, len(self.names)), dtype=np.int16),
+            rates=np.zeros((n, len(self.names)), dtype=np.float32),
+            imu_t=np.zeros(n_imu), imu_v=np.zeros(n_imu),
+            progress=progress, wall0=time.perf_counter())
+
+    def _settle(self, ps: "_PhaseState", hard: bool, failure: BaseException | None) -> BaseException | None:
+        """After the backend's run: collect the world's last step (its IMU samples end a
+        whole phase's record) and the last tick's spikes; returns the phase's failure."""
+        if ps.pending:
+            try:
+                last, _ = self.world.result()  # the step of the last tick; keeps the world's pipe in step
+                if ps.k == ps.n and not (ps.stopped or hard or failure):
+                    ps.keep_imu(last)
+                    if ps.sensors is not None:
+                        ps.sensors.add_imu(last)
+            except Exception as exc:  # noqa: BLE001
+                failure = failure or exc
+            ps.pending = False
+        if not hard and ps.n_counted < ps.k:
+            ps.counts[ps.k - 1] = self.backend.take_spike_counts()  # the spikes of the last tick
+        return failure
 
     def _record(self, ps: "_PhaseState", complete: bool) -> PhaseData:
         """The phase's record: ticks ``0 .. k-1`` and the spikes before ``t_k``."""
@@ -194,11 +206,7 @@ class ClosedLoop:
         if k >= ps.n or ps.stopped:
             return
         if ps.stop is not None and ps.stop():
-            if k > 0:  # before the step that still runs after stop()
-                ps.counts[k - 1] = self.backend.take_spike_counts()
-                ps.n_counted = k
-            ps.stopped = True
-            self.backend.stop()
+            self._stop_at(ps, k)
             return
         clock = time.perf_counter
         c0 = clock()
@@ -237,7 +245,34 @@ class ClosedLoop:
         rates = self.encoder.rates((pose.x, pose.y), obs.imu.peak, fractions, vibration_on=ps.vibration_on)
         self.backend.set_drives(self.encoder.drives(rates))
         c4 = clock()
-        tp = info.true_pose
+        self._keep_tick(ps, k, obs, info, pose, localised, left, right, percept, plastic_w, state, rates)
+        if event is not None:
+            self._keep_event(ps, k, obs, info, event, fractions)
+        ps.k = k + 1
+        c5 = clock()
+        tm = ps.timing
+        tm["world_wait"] = tm.get("world_wait", 0.0) + (c1 - c0) + (c3 - c2)
+        tm["decode"] = tm.get("decode", 0.0) + (c2 - c1) - t_loc
+        tm["coding"] = tm.get("coding", 0.0) + (c4 - c3)
+        tm["recording"] = tm.get("recording", 0.0) + (c5 - c4)
+        if ps.progress is not None and (k + 1) % 20 == 0:
+            ps.progress(ps.name, (k + 1) * self.T, ps.n * self.T, time.perf_counter() - ps.wall0)
+
+    def _stop_at(self, ps: "_PhaseState", k: int) -> None:
+        """A stop request at tick ``k``: keep the spikes of tick ``k - 1`` (before the step
+        that still runs after ``stop()``) and end the backend's run."""
+        if k > 0:
+            ps.counts[k - 1] = self.backend.take_spike_counts()
+            ps.n_counted = k
+        ps.stopped = True
+        self.backend.stop()
+
+    def _keep_tick(self, ps: "_PhaseState", k: int, obs, info, pose, localised: bool, left: float, right: float,
+                   percept, plastic_w, state, rates) -> None:
+        """Write tick ``k`` into the phase's record: true, odometry and estimated pose, the
+        command, the percept, contacts, weights, mode, rates and the observation's IMU
+        samples (and sensors, when recorded)."""
+        tp, odom = info.true_pose, obs.odom_pose
         rec = ps.ticks
         rec["t"][k] = obs.t
         rec["x"][k], rec["y"][k], rec["yaw"][k] = tp.x, tp.y, tp.yaw
@@ -259,21 +294,17 @@ class ClosedLoop:
         ps.keep_imu(obs)
         if ps.sensors is not None:
             ps.sensors.add(obs)
-        if event is not None:
-            ev = {"phase": ps.name, "t": obs.t, "cause": event.cause, "x": tp.x, "y": tp.y,
-                  "yaw": tp.yaw, "motion_spikes": event.motion_spikes,
-                  "vibration_peak": float(rec["vibration_peak"][k - 1]) if k else 0.0}
-            ev.update({f"{c}_fraction": f for c, f in fractions.items()})
-            ps.events.append(ev)
-        ps.k = k + 1
-        c5 = clock()
-        tm = ps.timing
-        tm["world_wait"] = tm.get("world_wait", 0.0) + (c1 - c0) + (c3 - c2)
-        tm["decode"] = tm.get("decode", 0.0) + (c2 - c1) - t_loc
-        tm["coding"] = tm.get("coding", 0.0) + (c4 - c3)
-        tm["recording"] = tm.get("recording", 0.0) + (c5 - c4)
-        if ps.progress is not None and (k + 1) % 20 == 0:
-            ps.progress(ps.name, (k + 1) * self.T, ps.n * self.T, time.perf_counter() - ps.wall0)
+
+    @staticmethod
+    def _keep_event(ps: "_PhaseState", k: int, obs, info, event, fractions: dict) -> None:
+        """An avoidance started at tick ``k``: its cause, true pose, motion spikes, the
+        vibration of the tick before and the colour fractions."""
+        tp = info.true_pose
+        ev = {"phase": ps.name, "t": obs.t, "cause": event.cause, "x": tp.x, "y": tp.y,
+              "yaw": tp.yaw, "motion_spikes": event.motion_spikes,
+              "vibration_peak": float(ps.ticks["vibration_peak"][k - 1]) if k else 0.0}
+        ev.update({f"{c}_fraction": f for c, f in fractions.items()})
+        ps.events.append(ev)
 
     def close(self) -> None:
         self.world.close()

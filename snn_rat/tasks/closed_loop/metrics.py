@@ -19,65 +19,15 @@ from .config import ClosedLoopExperiment
 
 
 def summarize(records: list, arena, exp: ClosedLoopExperiment) -> dict:
-    """The metrics of ``summary.json``: per phase, and at the top level the weights of the
-    first phase that learned and the zone and colour measures of every phase that did not."""
+    """The metrics of ``summary.json``: per phase (:func:`phase_summary`), and at the top
+    level the weights of the first phase that learned and the zone and colour measures of
+    every phase that did not."""
     out: dict = {"phases": {}, "real_time_factor": None}
     robot_s = wall_s = 0.0
     for rec in records:
-        tk = rec.ticks
-        t = tk["t"]
-        dur = rec.duration_s
-        robot_s += dur
+        robot_s += rec.duration_s
         wall_s += rec.wall_s
-        spec = exp.phases.get(rec.name)
-        t0 = spec.scored_from_s if spec is not None else 0.0
-        scored = t >= t0 - 1e-9
-        ts = t[scored]
-        first = first_scored_onset_s(t0, rec.period_s)
-        events = [ev for ev in rec.events if ev["t"] >= first - 1e-9]
-        causes = {"vibration": 0, "color": 0, "place": 0, "other": 0}
-        for ev in events:
-            causes[ev["cause"]] = causes.get(ev["cause"], 0) + 1
-        bumps = onsets(tk["bumper_contact"])
-        dist = distance_to_arc(tk["x"][scored], tk["y"][scored], arena) if len(ts) else np.array([np.inf])
-        pw = tk["plastic_weights"]
-        w = pw[:, 0] if pw.shape[1] else np.zeros(0)
-        w_last = rec.plastic_end if len(rec.plastic_end) else (pw[-1] if len(pw) else np.zeros(0))
-        pos_err, head_err = pose_errors(tk["x"], tk["y"], tk["yaw"], tk["pose_x"], tk["pose_y"], tk["pose_yaw"])
-        in_red = tk["in_zone"].astype(bool)
-        p = {"duration_s": dur, "complete": rec.complete, "scored_from_s": t0,
-             "localisation": error_summary(pos_err, head_err),
-             "avoidances": causes, "avoidances_total": len(events),
-             "bumper_contacts": int(bumps.size),
-             "red_zone_entries": entries_from(in_red, t, t0),
-             "closest_to_red_wall_m": float(np.min(dist)),
-             "weight_start": float(w[0]) if len(w) else None,
-             "weight_end": float(w_last[0]) if len(w_last) else None,
-             "plastic_weights_end": {lab: float(w_last[j]) for j, lab in enumerate(rec.plastic_labels)} if len(w_last) else {},
-             "spikes": {n: int(np.sum(rec.spike_i == i)) for i, n in enumerate(rec.names)},
-             "real_time_factor": dur / rec.wall_s if rec.wall_s > 0 else None,
-             "wall_s": rec.wall_s}
-        p["weights_end"] = p["plastic_weights_end"]
-        first = [i for i in onsets(in_red) if i > 0 and t[i] >= t0 - 1e-9]
-        p["time_to_first_red_zone_entry_s"] = float(t[first[0]] - t0) if first else max(0.0, float(dur - t0))
-        p["first_red_zone_entry_censored"] = not first  # no entry: the time above is the phase's scored length
-        if "in_blue_zone" in tk:
-            p["blue_zone_entries"] = entries_from(tk["in_blue_zone"].astype(bool), t, t0)
-        d_place = [arena.distance_to_zone(ev["x"], ev["y"]) for ev in events if ev["cause"] == "place"]
-        p["place_onset_to_red_zone_m"] = float(np.median(d_place)) if d_place else None
-        if len(pw) and spec is not None and spec.plasticity and spec.bumpers:
-            until = bumps[0] + 1 if bumps.size else len(pw)  # rows recorded up to the tick that reports the first bump
-            p["plastic_unchanged_until_first_bump"] = bool(np.array_equal(pw[:until], np.broadcast_to(pw[0], pw[:until].shape)))
-        if dur > 0:
-            third = dur / 3
-            first = np.sum(t[bumps] < third) / (third / 60)
-            last = np.sum(t[bumps] >= 2 * third) / (third / 60)
-            p["bumper_contacts_per_min_first_third"] = float(first)
-            p["bumper_contacts_per_min_last_third"] = float(last)
-            if bumps.size:
-                p["first_bumper_contact_s"] = float(t[bumps[0]])
-                p["weight_before_first_contact"] = float(w[bumps[0]]) if len(w) else None
-        out["phases"][rec.name] = p
+        out["phases"][rec.name] = phase_summary(rec, arena, exp.phases.get(rec.name))
     out["real_time_factor"] = robot_s / wall_s if wall_s > 0 else None
     out["place_cells"] = place_summary(records, arena, split_phases(to_dict(exp.phases))[1])
     if any(p.cue_offset_deg or p.start == "random" for p in exp.phases.values()):
@@ -97,6 +47,72 @@ def summarize(records: list, arena, exp: ClosedLoopExperiment) -> dict:
             if "blue_zone_entries" in ph[name]:
                 out[f"{name}_blue_zone_entries"] = ph[name]["blue_zone_entries"]
     return out
+
+
+def phase_summary(rec, arena, spec) -> dict:
+    """One phase's measures: localisation error, avoidances by cause, contacts, red-zone
+    entries and the closest approach to the red wall (from ``spec.scored_from_s``), the
+    plastic weights, spikes per neuron and the bump rates (:func:`_bump_measures`)."""
+    tk = rec.ticks
+    t = tk["t"]
+    dur = rec.duration_s
+    t0 = spec.scored_from_s if spec is not None else 0.0
+    scored = t >= t0 - 1e-9
+    ts = t[scored]
+    first = first_scored_onset_s(t0, rec.period_s)
+    events = [ev for ev in rec.events if ev["t"] >= first - 1e-9]
+    causes = {"vibration": 0, "color": 0, "place": 0, "other": 0}
+    for ev in events:
+        causes[ev["cause"]] = causes.get(ev["cause"], 0) + 1
+    bumps = onsets(tk["bumper_contact"])
+    dist = distance_to_arc(tk["x"][scored], tk["y"][scored], arena) if len(ts) else np.array([np.inf])
+    pw = tk["plastic_weights"]
+    w = pw[:, 0] if pw.shape[1] else np.zeros(0)
+    w_last = rec.plastic_end if len(rec.plastic_end) else (pw[-1] if len(pw) else np.zeros(0))
+    pos_err, head_err = pose_errors(tk["x"], tk["y"], tk["yaw"], tk["pose_x"], tk["pose_y"], tk["pose_yaw"])
+    in_red = tk["in_zone"].astype(bool)
+    p = {"duration_s": dur, "complete": rec.complete, "scored_from_s": t0,
+         "localisation": error_summary(pos_err, head_err),
+         "avoidances": causes, "avoidances_total": len(events),
+         "bumper_contacts": int(bumps.size),
+         "red_zone_entries": entries_from(in_red, t, t0),
+         "closest_to_red_wall_m": float(np.min(dist)),
+         "weight_start": float(w[0]) if len(w) else None,
+         "weight_end": float(w_last[0]) if len(w_last) else None,
+         "plastic_weights_end": {lab: float(w_last[j]) for j, lab in enumerate(rec.plastic_labels)} if len(w_last) else {},
+         "spikes": {n: int(np.sum(rec.spike_i == i)) for i, n in enumerate(rec.names)},
+         "real_time_factor": dur / rec.wall_s if rec.wall_s > 0 else None,
+         "wall_s": rec.wall_s}
+    p["weights_end"] = p["plastic_weights_end"]
+    first = [i for i in onsets(in_red) if i > 0 and t[i] >= t0 - 1e-9]
+    p["time_to_first_red_zone_entry_s"] = float(t[first[0]] - t0) if first else max(0.0, float(dur - t0))
+    p["first_red_zone_entry_censored"] = not first  # no entry: the time above is the phase's scored length
+    if "in_blue_zone" in tk:
+        p["blue_zone_entries"] = entries_from(tk["in_blue_zone"].astype(bool), t, t0)
+    d_place = [arena.distance_to_zone(ev["x"], ev["y"]) for ev in events if ev["cause"] == "place"]
+    p["place_onset_to_red_zone_m"] = float(np.median(d_place)) if d_place else None
+    p.update(_bump_measures(t, dur, bumps, pw, w, spec))
+    return p
+
+
+def _bump_measures(t: np.ndarray, dur: float, bumps: np.ndarray, pw: np.ndarray, w: np.ndarray, spec) -> dict:
+    """Whether the plastic weights held until the first bump (a phase that learns with
+    bumpers), the bump rate (per min) in the first and last third, and the first bump's
+    time and the weight before it."""
+    p = {}
+    if len(pw) and spec is not None and spec.plasticity and spec.bumpers:
+        until = bumps[0] + 1 if bumps.size else len(pw)  # rows recorded up to the tick that reports the first bump
+        p["plastic_unchanged_until_first_bump"] = bool(np.array_equal(pw[:until], np.broadcast_to(pw[0], pw[:until].shape)))
+    if dur > 0:
+        third = dur / 3
+        first = np.sum(t[bumps] < third) / (third / 60)
+        last = np.sum(t[bumps] >= 2 * third) / (third / 60)
+        p["bumper_contacts_per_min_first_third"] = float(first)
+        p["bumper_contacts_per_min_last_third"] = float(last)
+        if bumps.size:
+            p["first_bumper_contact_s"] = float(t[bumps[0]])
+            p["weight_before_first_contact"] = float(w[bumps[0]]) if len(w) else None
+    return p
 
 
 def entries_from(in_zone: np.ndarray, t: np.ndarray, t0: float = 0.0) -> int:
