@@ -34,7 +34,7 @@ HOMES = {
     "pybullet_utils": ("worlds/pybullet/",),
     "cv2": ("perception/color.py",),
     "matplotlib": ("plots/",),
-    "nir": ("export/nir.py", "backends/snntorch_replay.py", "backends/fixed_point.py"),
+    "nir": ("export/nir.py", "backends/snntorch_replay.py", "backends/fixed_point/nir_circuit.py"),
     "torch": ("backends/snntorch_replay.py", "backends/nir_importers.py"),
     "snntorch": ("backends/snntorch_replay.py", "backends/nir_importers.py"),
     "norse": ("backends/nir_importers.py",),
