@@ -95,7 +95,7 @@ def test_the_preset_is_a_key_of_the_fixed_point_format_and_its_widths_are_lavas(
 def test_the_closed_loop_learns_in_lavas_arithmetic(tmp_path):
     from snn_rat.backends.loihi2 import Loihi2Backend
     from snn_rat.experiment import run_experiment
-    from snn_rat.tasks.closed_loop import make_backend_for
+    from snn_rat.loop.assemble import build_backend
 
     over = ("circuit_backend=fixed_point", "fixed_point.preset=loihi2", "record_sensors=false",
             "phases.training.duration_s=45", "phases.test.duration_s=2", "phases.control.duration_s=2")
@@ -107,7 +107,7 @@ def test_the_closed_loop_learns_in_lavas_arithmetic(tmp_path):
     from snn_rat.experiment import load_experiment
 
     exp = load_experiment("associative_learning", over)[0]
-    backend = make_backend_for(exp, load_circuit("associative"), seed=0, tick_period_s=0.05)
+    backend = build_backend(exp, load_circuit("associative"), seed=0, tick_period_s=0.05)
     assert isinstance(backend, Loihi2Backend)
 
 
@@ -193,12 +193,12 @@ def test_loihi2_is_a_backend_of_its_own_named_directly_or_by_the_preset():
     from snn_rat.backends.loihi2 import Loihi2Backend
     from snn_rat.core.config import ConfigError
     from snn_rat.experiment import load_experiment
-    from snn_rat.tasks.closed_loop import make_backend_for
+    from snn_rat.loop.assemble import build_backend
 
     assert BACKENDS["loihi2"] == "snn_rat.backends.loihi2:Loihi2Backend"
     exp = load_experiment("associative_learning", ("circuit_backend=loihi2",))[0]
     assert resolve_backend(exp.circuit_backend, exp.fixed_point) == "loihi2"
-    backend = make_backend_for(exp, load_circuit("associative"), seed=0, tick_period_s=0.05)
+    backend = build_backend(exp, load_circuit("associative"), seed=0, tick_period_s=0.05)
     assert isinstance(backend, Loihi2Backend) and backend.fmt.preset == "loihi2"
     with pytest.raises(ConfigError, match="loihi2 backend does not use"):
         load_experiment("associative_learning", ("circuit_backend=loihi2", "fixed_point.weight_bits=8"))

@@ -31,7 +31,7 @@ only the main thread may do).
 from __future__ import annotations
 
 import importlib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Callable, Protocol, runtime_checkable
 
 import numpy as np
@@ -76,6 +76,36 @@ class Backend(Protocol):
     def snapshot(self) -> dict[str, np.ndarray]: ...
 
     def stop(self) -> None: ...
+
+
+@dataclass(frozen=True)
+class BuildContext:
+    """What a run hands a backend's factory, ``Cls.build(spec, ctx)``: the neural time step
+    (s; ``None``: the circuit's), the control period (s), the run's seed, the experiment's
+    tables by name (``sections["fixed_point"]``: the ``[fixed_point]`` table, a
+    :class:`FixedPointFormat`), each backend reading its own, and ``graph()``, which writes
+    the circuit as a NIR file (the run folder's ``circuit.nir``) and reads it back, for a
+    backend built from NIR."""
+
+    tick_period_s: float
+    dt_s: float | None = None
+    seed: int = 0
+    sections: dict = field(default_factory=dict)
+    graph: Callable[[], object] | None = None
+
+    def nir_graph(self, backend: str):
+        """The circuit's NIR graph (``graph()``), or a clear error naming ``backend``."""
+        if self.graph is None:
+            raise ValueError(f"the {backend} backend is built from the circuit's NIR graph, and the run gave none")
+        return self.graph()
+
+
+def build_backend(name: str, spec, ctx: BuildContext) -> Backend:
+    """Build the experiment's backend ``name`` (a key of :data:`BACKENDS`, after
+    :func:`resolve_backend` with the ``[fixed_point]`` table) for ``spec``: its class's
+    factory ``build(spec, ctx)`` reads what it needs from ``ctx``."""
+    cls = load_entry(BACKENDS, resolve_backend(name, ctx.sections.get("fixed_point")), "backend")
+    return cls.build(spec, ctx)
 
 
 def resolve_backend(name: str, fmt=None) -> str:

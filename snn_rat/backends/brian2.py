@@ -149,6 +149,12 @@ class Brian2Backend:
         with _codegen(codegen):
             self._build(spec, dt_s, tick_period_s)
 
+    @classmethod
+    def build(cls, spec: CircuitSpec, ctx) -> "Brian2Backend":
+        """The backend of a run (:class:`snn_rat.backends.BuildContext`): the circuit's
+        spec at the run's time step and control period."""
+        return cls(spec, dt_s=ctx.dt_s, tick_period_s=ctx.tick_period_s)
+
     def _build(self, spec: CircuitSpec, dt_s: float | None, tick_period_s: float) -> None:
         self.spec = spec
         self.names = spec.names

@@ -20,6 +20,14 @@ class FixedPointBackend:
     path of a NIR file; ``spec`` (optional) must name the same neurons; ``seed`` seeds the
     rounding stream."""
 
+    @classmethod
+    def build(cls, spec, ctx) -> "FixedPointBackend":
+        """The backend of a run (:class:`snn_rat.backends.BuildContext`): the circuit's NIR
+        graph, the experiment's ``[fixed_point]`` table as its format, the run's seed for
+        its rounding stream."""
+        return cls(spec, dt_s=ctx.dt_s, tick_period_s=ctx.tick_period_s, graph=ctx.nir_graph("fixed_point"),
+                   fmt=ctx.sections.get("fixed_point"), seed=ctx.seed)
+
     def __init__(self, spec=None, *, graph=None, dt_s: float | None = None, tick_period_s: float = 0.05,
                  fmt: FixedPointFormat | None = None, seed: int = 0):
         from ...core import seeding

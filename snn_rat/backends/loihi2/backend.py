@@ -4,11 +4,12 @@ neurons included, in the :class:`~.engine.Engine` of Lava's fixed-point arithmet
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 
 from .. import SpikeTrains
-from ..fixed_point import FixedPointBackend, parse_nir, read_graph
+from ..fixed_point import FixedPointBackend, FixedPointFormat, parse_nir, read_graph
 from .engine import Engine
 from .mapping import VTH_SHIFT, DenseProcess, bias_of, map_circuit, quantise
 
@@ -19,6 +20,17 @@ class Loihi2Backend(FixedPointBackend):
     arithmetic, closed loop, learning included.  Built from the circuit's NIR file as the
     ``fixed_point`` backend is; ``seed`` derives the learning rule's ``rng_seed`` (one per
     reset, so every phase starts its own streams)."""
+
+    @classmethod
+    def build(cls, spec, ctx) -> "Loihi2Backend":
+        """The backend of a run (:class:`snn_rat.backends.BuildContext`): the circuit's NIR
+        graph, the ``[fixed_point]`` table with its preset ``loihi2`` (Lava's widths are
+        fixed, so the table holds nothing else), the run's seed for the rule's streams."""
+        fmt = ctx.sections.get("fixed_point") or FixedPointFormat()
+        if fmt.preset == "custom":
+            fmt = replace(fmt, preset="loihi2")
+        return cls(spec, dt_s=ctx.dt_s, tick_period_s=ctx.tick_period_s, graph=ctx.nir_graph("loihi2"),
+                   fmt=fmt, seed=ctx.seed)
 
     def __init__(self, spec=None, *, graph=None, dt_s: float | None = None, tick_period_s: float = 0.05,
                  fmt=None, seed: int = 0):

@@ -22,7 +22,7 @@ phases), :mod:`.metrics` (the summary); this one holds the task and what it prin
 from __future__ import annotations
 
 from ..base import Task
-from .assemble import Files, lesioned, make_backend_for, make_loop, resolve_files
+from .assemble import Files, lesioned, make_loop, resolve_files
 from .config import FILES, ClosedLoopExperiment, PhaseSpec
 from .metrics import entries_from, split_phases, summarize
 from .phases import phase_weights, run, run_phase
@@ -91,5 +91,5 @@ TASK = Task(kind="closed_loop", config=ClosedLoopExperiment, run=run, figures=fi
             sweep_figures=sweep_figures)
 
 
-__all__ = ["TASK", "ClosedLoopExperiment", "Files", "PhaseSpec", "entries_from", "lesioned", "make_backend_for",
+__all__ = ["TASK", "ClosedLoopExperiment", "Files", "PhaseSpec", "entries_from", "lesioned",
            "make_loop", "phase_weights", "resolve_files", "run", "run_phase", "summarize"]

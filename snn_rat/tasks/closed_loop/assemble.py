@@ -1,42 +1,24 @@
-"""Putting a closed-loop run together: the files an experiment names, read once
-(:class:`Files`), the memory the record needs, and the loop (backend, world, encoder,
-perception, controller) built from them."""
+"""The closed-loop task's check of a run before it starts: the files an experiment names,
+read once by the assembly layer (:func:`snn_rat.loop.assemble.load_files`), checked
+against each other and against the memory the record needs."""
 
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass, replace
 
-from ...backends import FROM_NIR
 from ...interface.encoder import place_grid_inputs
+from ...loop.assemble import Files, build_loop, load_files
 from ...core.config import ConfigError
 from ...core.timebase import is_multiple
 
 from .config import ClosedLoopExperiment
 
 
-@dataclass(frozen=True)
-class Files:
-    """The resolved files an experiment names."""
-
-    arena: object
-    robot: object
-    urdf: object
-    circuit: object
-    bindings: object
-
-
 def resolve_files(exp: ClosedLoopExperiment, overrides: tuple[str, ...] = ()) -> Files:
     """Load the arena, robot, circuit and bindings the experiment names, with its own
     ``set`` and then the command line's overrides applied; check that they fit together."""
-    from ...interface.bindings import load_bindings
-    from ...model.circuit import load_circuit
-    from ...worlds.spec import load_arena, load_robot
-
-    ov = tuple(exp.set) + tuple(overrides)
-    arena, (robot, urdf) = load_arena(exp.arena, ov), load_robot(exp.robot, ov)
-    bindings = load_bindings(exp.bindings, ov)
-    circuit = load_circuit(exp.circuit, ov)
+    files = load_files(exp, overrides)
+    robot, circuit, bindings = files.robot, files.circuit, files.bindings
     bindings.check_circuit(circuit, f"bindings {exp.bindings!r} with circuit {exp.circuit!r}")
     dt, key = (exp.dt_s, "dt_s") if exp.dt_s is not None else (circuit.dt_s, "circuit.dt_s")
     if not is_multiple(robot.physics.control_period_s, dt):
@@ -59,7 +41,6 @@ def resolve_files(exp: ClosedLoopExperiment, overrides: tuple[str, ...] = ()) ->
         raise ConfigError("experiment", "behaviour.place_turn",
                           f"'away_from_memory' turns away from the place fields' centres, and circuit "
                           f"{circuit.name!r} has no place neuron with grid inputs")
-    files = Files(arena, robot, urdf, circuit, bindings)
     check_memory(exp, files)
     return files
 
@@ -132,60 +113,9 @@ def check_memory(exp: ClosedLoopExperiment, files: Files, available: int | None 
                           f"available; shorten it")
 
 
-def make_backend_for(exp: ClosedLoopExperiment, circuit, seed: int, tick_period_s: float, nir_path=None):
-    """The experiment's neural backend for ``circuit``: Brian2 from the spec, or the
-    ``fixed_point`` backend from the circuit's NIR file (written to ``nir_path``, a
-    temporary file by default, and read back), its rounding stream seeded by ``seed``."""
-    from ...backends import make_backend
-
-    if exp.circuit_backend in FROM_NIR:
-        from ...export.nir import roundtrip
-
-        fmt = exp.fixed_point
-        if exp.circuit_backend == "loihi2" and fmt.preset == "custom":
-            fmt = replace(fmt, preset="loihi2")
-        return make_backend(exp.circuit_backend, circuit, dt_s=exp.dt_s, tick_period_s=tick_period_s,
-                            graph=roundtrip(circuit, nir_path), fmt=fmt, seed=seed)
-    return make_backend(exp.circuit_backend, circuit, dt_s=exp.dt_s, tick_period_s=tick_period_s)
-
-
 def make_loop(exp: ClosedLoopExperiment, seed: int = 0, overrides: tuple[str, ...] = (),
               parallel: bool | None = None, files: Files | None = None, nir_path=None):
-    """The closed loop of an experiment: its backend, world, encoder, perception and
-    controller.  Returns ``(loop, files)``.  ``nir_path``: where the ``fixed_point``
-    backend's NIR file goes (the run folder's ``circuit.nir``)."""
-    from ...control.avoidance import AvoidanceController
-    from ...interface.encoder import Encoder, place_field_centres
-    from ...loop import ClosedLoop
-    from ...perception.localisation import ArenaMap, Localiser
-    from ...perception.percept import Perception
-    from ...worlds import make_world
-    from ...worlds.spec import link_offset_m
-
+    """The closed loop of an experiment, its files read and checked here unless given
+    (:func:`resolve_files`, then :func:`snn_rat.loop.assemble.build_loop`): ``(loop, files)``."""
     f = files or resolve_files(exp, overrides)
-    circuit, bindings = f.circuit, f.bindings
-    T = f.robot.physics.control_period_s
-    world = make_world(exp.world, f.arena, f.robot, f.urdf, parallel=exp.parallel if parallel is None else parallel,
-                       gui=exp.gui)
-    try:
-        backend = make_backend_for(exp, circuit, seed, T, nir_path)
-        cause_idx = {c: tuple(circuit.index(k) for k in bindings.of_channel(c)) for c in ("vibration", "color")}
-        cause_idx["place"] = tuple(i for i, nrn in enumerate(circuit.neurons) if nrn.group == "place")
-        encoder = Encoder.from_bindings(circuit, bindings, dt_s=backend.dt_s)
-        centres = (place_field_centres(circuit, bindings, encoder, f.arena.radius_m)
-                   if exp.behaviour.place_turn == "away_from_memory" else ())
-        controller = AvoidanceController.for_circuit(
-            circuit, bindings.actuator("avoidance"), cause_idx, spec=exp.behaviour,
-            cruise_m_s=f.robot.cruise_speed_m_s, wheel_separation_m=f.robot.wheel_separation_m,
-            place_centres=centres)
-        localiser = Localiser(exp.localiser, ArenaMap.from_arena(f.arena),
-                              link_offset_m(f.urdf, f.robot.camera.link)[:2], mode=exp.localisation)
-        loop = ClosedLoop(backend, world, encoder,
-                          Perception(bindings.colors(), exp.behaviour.wall_sector_deg), controller,
-                          circuit.plastic_labels(), localiser=localiser)
-    except BaseException:
-        world.close()
-        raise
-    return loop, f
-
-
+    return build_loop(exp, f, seed, parallel=parallel, nir_path=nir_path), f

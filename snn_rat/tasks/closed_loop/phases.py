@@ -7,13 +7,14 @@ import math
 
 import numpy as np
 
-from ...backends import FROM_NIR
 from ...core import seeding
 from ...core.config import to_dict
 from ...results import store
 from ...results.schema import SENSOR_STREAMS, streams_for
 
-from .assemble import Files, lesioned, make_loop
+from ...loop.assemble import Files, build_loop
+
+from .assemble import lesioned, resolve_files
 from .config import BLUE_ZONE_STREAM, START_MARGIN_M, ZONE_STREAM, ClosedLoopExperiment, PhaseSpec
 from .metrics import summarize
 
@@ -110,8 +111,8 @@ def run(exp: ClosedLoopExperiment, seed: int, run_dir, progress=None, overrides:
     """
     from ...loop import Interrupted, PhaseFailed
 
-    nir_path = run_dir / "circuit.nir" if exp.circuit_backend in FROM_NIR else None
-    loop, f = make_loop(exp, seed, overrides, files=files, nir_path=nir_path)
+    f = files or resolve_files(exp, overrides)
+    loop = build_loop(exp, f, seed, nir_path=run_dir / "circuit.nir")  # written by a backend built from NIR
     records, events, learned = [], [], None
     try:
         cfg = store.read_json(run_dir / "config.json")
