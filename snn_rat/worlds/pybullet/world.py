@@ -35,6 +35,21 @@ from ..spec import ArenaSpec, RobotSpec, load_arena, load_robot
 RESET_OPTIONS = ("bumpers", "start", "cue_offset_deg", "cues_off_at_s")
 
 
+def _check_reset_options(options: dict) -> tuple[bool | None, Pose | None, float | None]:
+    """``bumpers``, ``start`` and ``cues_off_at_s`` of :meth:`World.reset`'s options,
+    checked before anything is torn down: an unknown option or a bad time is refused."""
+    unknown = sorted(set(options) - set(RESET_OPTIONS))
+    if unknown:
+        raise ValueError(f"unknown reset option(s) {unknown}; known: {list(RESET_OPTIONS)}")
+    bumpers, start = options.get("bumpers"), options.get("start")
+    off = options.get("cues_off_at_s")  # checked before anything is torn down
+    if off is not None:
+        if isinstance(off, bool) or not isinstance(off, (int, float)) or not (math.isfinite(off) and off >= 0):
+            raise ValueError(f"reset option cues_off_at_s must be a time >= 0 s (got {off!r})")
+        off = float(off)
+    return bumpers, start, off
+
+
 class World(InProcessWorld):
     """The arena, the robot and its sensors in one pybullet client (DIRECT unless ``gui``)."""
 
@@ -84,15 +99,19 @@ class World(InProcessWorld):
         colour) from that time of the phase on, the camera frame taken then included.
         """
         options = dict(options or {})
-        unknown = sorted(set(options) - set(RESET_OPTIONS))
-        if unknown:
-            raise ValueError(f"unknown reset option(s) {unknown}; known: {list(RESET_OPTIONS)}")
-        bumpers, start = options.get("bumpers"), options.get("start")
-        off = options.get("cues_off_at_s")  # checked before anything is torn down
-        if off is not None:
-            if isinstance(off, bool) or not isinstance(off, (int, float)) or not (math.isfinite(off) and off >= 0):
-                raise ValueError(f"reset option cues_off_at_s must be a time >= 0 s (got {off!r})")
-            off = float(off)
+        bumpers, start, off = _check_reset_options(options)
+        self._restart_physics()
+        self._build_arena(bumpers, float(options.get("cue_offset_deg", 0.0)), off)
+        self._place_robot(start)
+        self._make_sensors(seed)
+        self._settle()
+        self.tick = 0
+        self._last = self._observe(lidar=True, camera=True, wall=False, bumper=False)
+        return self._last
+
+    def _restart_physics(self) -> None:
+        """An empty simulation with the robot's physics time step, solver and gravity
+        (rendering paused in the GUI while the world is built)."""
         spec, c = self.robot_spec, self.client
         self._pending = None
         self._sent = None  # the wheel target last sent to the motors: none to a new robot
@@ -103,16 +122,24 @@ class World(InProcessWorld):
         c.setGravity(0, 0, -spec.physics.gravity_m_s2)
         if self.gui:
             c.configureDebugVisualizer(pb.COV_ENABLE_RENDERING, 0)
+
+    def _build_arena(self, bumpers: bool | None, offset: float, off: float | None) -> None:
+        """The arena's bodies, its bumpers unless ``bumpers`` says otherwise, its arcs
+        turned by ``offset`` degrees, the cues hidden from ``off`` s on (at once if 0)."""
         with_bumpers = self.arena.bumpers_enabled if bumpers is None else bumpers
         arena = self.arena
-        offset = float(options.get("cue_offset_deg", 0.0))
         if offset:
             arena = replace(arena, arcs=tuple(replace(a, center_deg=a.center_deg + offset) for a in arena.arcs))
-        self.bodies = build_arena(c, arena, with_bumpers)
+        self.bodies = build_arena(self.client, arena, with_bumpers)
         self._cues_off_at = off
         self._arena_now = arena
         if self._cues_off_at is not None and self._cues_off_at <= 0:
             self._hide_cues()
+
+    def _place_robot(self, start: Pose | None) -> None:
+        """The robot's body at ``start`` (the arena's start pose by default), its wheels,
+        the ids of walls and bumpers it may touch, the wheel commands at rest."""
+        spec, c = self.robot_spec, self.client
         s = self.arena.start
         start = start or Pose(s.x_m, s.y_m, math.radians(s.yaw_deg))
         self.robot = load_robot_body(c, self.urdf, spec, start.x, start.y, start.yaw)
@@ -124,12 +151,19 @@ class World(InProcessWorld):
         self._cmd = np.zeros(2)  # wheel surface speeds actually applied (after the ramp)
         self._target = np.zeros(2)
 
+    def _make_sensors(self, seed: int) -> None:
+        """The LiDAR, camera, IMU and odometry, each with its own noise stream of ``seed``."""
+        spec = self.robot_spec
         reach = 2 * self.arena.radius_m + 2 * self.arena.wall_thickness_m + 0.5
         self.lidar = Lidar(spec.lidar, seeding.rng(seed, "lidar"), cast_m=reach)
         self.camera = Camera(spec.camera, seeding.rng(seed, "camera"))
         self.imu = Imu(spec.imu, seeding.rng(seed, "imu"), spec.physics.step_s, spec.physics.gravity_m_s2)
         self.odometry = Odometry(spec.odometry, spec, seeding.rng(seed, "odometry"))
-        # settle the robot on its wheels before time starts
+
+    def _settle(self) -> None:
+        """Settle the robot on its wheels before time starts, then start the odometry and
+        the IMU from where it stands."""
+        spec, c = self.robot_spec, self.client
         for _ in range(20):
             c.stepSimulation()
         true = self.true_pose()
@@ -137,9 +171,6 @@ class World(InProcessWorld):
         self.odometry.reset(true, la, ra)
         st = c.getLinkState(self.robot.body, self.robot.link(spec.imu.link), computeLinkVelocity=1)
         self.imu.reset_state(st[6], st[7])
-        self.tick = 0
-        self._last = self._observe(lidar=True, camera=True, wall=False, bumper=False)
-        return self._last
 
     def close(self) -> None:
         if self.client is not None:
