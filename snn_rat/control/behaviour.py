@@ -133,42 +133,10 @@ def step(state: BehaviourState, motion_spikes: float, cause: str, color_bearing:
     if (state.mode in ("explore", "orient") and motion_spikes >= spec.trigger_spikes
             and (respond_to is None or cause in respond_to)):
         event = Avoidance(cause, int(motion_spikes))
-        if math.isfinite(color_bearing):
-            sign = -1.0 if color_bearing > 0 else 1.0  # turn away from the cue
-        else:
-            sign = 1.0 if rng.random() < 0.5 else -1.0
-        turn = spec.place_turn_deg if cause == "place" and spec.place_turn_deg is not None else spec.turn_deg
-        angle = math.radians(rng.uniform(*turn))
-        backup = cause in spec.backup_causes
-        if cause == "place" and spec.place_turn == "away_from_memory" and math.isfinite(memory_bearing):
-            away = float(wrap_angle(memory_bearing + math.pi))  # the turn that faces away
-            sign, angle = (1.0 if away >= 0 else -1.0), abs(away)
-            backup = backup and abs(memory_bearing) < math.pi / 2
-        turn_s = angle / spec.turn_rate_rad_s
-        state = (BehaviourState("backup", spec.backup_s, sign, 0.0, turn_s) if backup and spec.backup_s > 0
-                 else _turn(turn_s, sign, spec, dt_s))
+        state = _start_avoidance(cause, color_bearing, memory_bearing, dt_s, spec, rng)
 
-    mode = state.mode
-    if mode == "backup":
-        v, w = -spec.backup_speed_m_s, 0.0
-        left = state.time_left_s - dt_s
-        state = replace(state, time_left_s=left) if left > 1e-9 else _turn(state.turn_s, state.turn_sign, spec, dt_s)
-        return state, v, w, event
-    if mode == "turn":
-        v, w = 0.0, state.turn_sign * spec.turn_rate_rad_s
-        left = state.time_left_s - dt_s
-        state = (replace(state, time_left_s=left) if left > 1e-9
-                 else BehaviourState("escape", spec.escape_s, state.turn_sign, 0.0))
-        return state, v, w, event
-    if mode == "escape":
-        v, w = cruise_m_s, 0.0
-        if nearest < spec.wall_distance_m:
-            if spec.escape_at_wall == "explore":
-                return BehaviourState("explore"), *_explore(0.0, nearest, side, spec, cruise_m_s), event
-            v, w = _explore(0.0, nearest, side, spec, cruise_m_s)
-        left = state.time_left_s - dt_s
-        state = replace(state, time_left_s=left) if left > 1e-9 else BehaviourState("explore")
-        return state, v, w, event
+    if state.mode in ("backup", "turn", "escape"):
+        return (*_manoeuvre(state, nearest, side, dt_s, spec, cruise_m_s), event)
 
     if orient:
         return BehaviourState("orient", 0.0, state.turn_sign, 0.0), 0.0, spec.orient_rate_rad_s, event
@@ -178,6 +146,55 @@ def step(state: BehaviourState, motion_spikes: float, cause: str, color_bearing:
     omega = state.omega * a + spec.turn_std_rad_s * math.sqrt(1 - a * a) * float(rng.standard_normal())
     v, w = _explore(omega, nearest, side, spec, cruise_m_s)
     return BehaviourState("explore", 0.0, state.turn_sign, omega), v, w, event
+
+
+def _start_avoidance(cause: str, color_bearing: float, memory_bearing: float, dt_s: float, spec: BehaviourSpec,
+                     rng: np.random.Generator) -> BehaviourState:
+    """The manoeuvre an avoidance of ``cause`` starts with: a back-up (for the causes of
+    ``backup_causes``) or the turn, away from the cue (a random side when none is seen) by
+    a random angle of ``turn_deg`` (``place_turn_deg`` for ``place``), or for ``place`` with
+    ``place_turn = "away_from_memory"`` the turn that faces away from the memory's centre."""
+    if math.isfinite(color_bearing):
+        sign = -1.0 if color_bearing > 0 else 1.0  # turn away from the cue
+    else:
+        sign = 1.0 if rng.random() < 0.5 else -1.0
+    turn = spec.place_turn_deg if cause == "place" and spec.place_turn_deg is not None else spec.turn_deg
+    angle = math.radians(rng.uniform(*turn))
+    backup = cause in spec.backup_causes
+    if cause == "place" and spec.place_turn == "away_from_memory" and math.isfinite(memory_bearing):
+        away = float(wrap_angle(memory_bearing + math.pi))  # the turn that faces away
+        sign, angle = (1.0 if away >= 0 else -1.0), abs(away)
+        backup = backup and abs(memory_bearing) < math.pi / 2
+    turn_s = angle / spec.turn_rate_rad_s
+    return (BehaviourState("backup", spec.backup_s, sign, 0.0, turn_s) if backup and spec.backup_s > 0
+            else _turn(turn_s, sign, spec, dt_s))
+
+
+def _manoeuvre(state: BehaviourState, nearest: float, side: float, dt_s: float, spec: BehaviourSpec,
+               cruise_m_s: float) -> tuple[BehaviourState, float, float]:
+    """One tick of an avoidance manoeuvre (``state.mode`` backup, turn or escape): the
+    next state, forward speed and turn rate.  A back-up ends in the turn, the turn in the
+    escape, the escape in exploring (at once at a wall with ``escape_at_wall = "explore"``;
+    with ``"follow"`` it steers along the wall)."""
+    if state.mode == "backup":
+        v, w = -spec.backup_speed_m_s, 0.0
+        left = state.time_left_s - dt_s
+        state = replace(state, time_left_s=left) if left > 1e-9 else _turn(state.turn_s, state.turn_sign, spec, dt_s)
+        return state, v, w
+    if state.mode == "turn":
+        v, w = 0.0, state.turn_sign * spec.turn_rate_rad_s
+        left = state.time_left_s - dt_s
+        state = (replace(state, time_left_s=left) if left > 1e-9
+                 else BehaviourState("escape", spec.escape_s, state.turn_sign, 0.0))
+        return state, v, w
+    v, w = cruise_m_s, 0.0
+    if nearest < spec.wall_distance_m:
+        if spec.escape_at_wall == "explore":
+            return BehaviourState("explore"), *_explore(0.0, nearest, side, spec, cruise_m_s)
+        v, w = _explore(0.0, nearest, side, spec, cruise_m_s)
+    left = state.time_left_s - dt_s
+    state = replace(state, time_left_s=left) if left > 1e-9 else BehaviourState("explore")
+    return state, v, w
 
 
 def _turn(turn_s: float, sign: float, spec: BehaviourSpec, dt_s: float) -> BehaviourState:
