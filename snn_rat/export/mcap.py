@@ -216,71 +216,96 @@ def _phase(run: Run, ph: str, t0: float, emit, frames: dict) -> None:
     names = view.names
     labels = plastic_labels(run, ph)
     weights = view.stream("plastic_weights") if labels else np.zeros((n, 0))
-    si, st = view["spike_i"], view["spike_t"]
-    order = np.argsort(st, kind="stable")
-    si, st = si[order], st[order]
-    edges = np.arange(n + 1) * period - 1e-7  # tick k holds the spikes of [t_k, t_k+1); the last, all after it
-    edges[-1] = np.inf
-    bounds = np.searchsorted(st, edges)
-    vt, vw = _twist(tk["pose_x"], tk["pose_y"], tk["pose_yaw"], period)
-    tt, tw = _twist(tk["x"], tk["y"], tk["yaw"], period)
-    sensors = has_sensors(run, ph)
-    if sensors:
-        robot = run.config.get("robot", {})
-        lidar_cfg = robot.get("lidar", {})
-        lt, ranges, angles = view["lidar_t"], view["lidar_ranges"], view["lidar_angles"]
-        ct, jpegs = view["camera_t"], jpeg_frames(view)
-        it, acc, gyr = view["imu_t"], view["imu_accel"], view["imu_gyro"]
-        li = ci = ii = 0
-        inc = float(angles[1] - angles[0]) if len(angles) > 1 else 0.0
-        scan_period = float(lidar_cfg.get("period_s", 0.1))
-
-    def emit_imu(ii: int, until: float) -> int:
-        """The IMU samples from ``ii`` up to time ``until`` (s in the phase); the next index."""
-        while ii < len(it) and it[ii] <= until + 1e-9:
-            ts = t0 + float(it[ii])
-            emit("/imu", ts, {"header": _header(ts, frames["imu"]), "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0},
-                              "orientation_covariance": UNKNOWN,
-                              "angular_velocity": _vec(*gyr[ii].tolist()), "angular_velocity_covariance": ZERO9,
-                              "linear_acceleration": _vec(*acc[ii].tolist()),
-                              "linear_acceleration_covariance": ZERO9})
-            ii += 1
-        return ii
+    si, st, bounds = _spikes_by_tick(view, n, period)
+    twists = _twist(tk["pose_x"], tk["pose_y"], tk["pose_yaw"], period), _twist(tk["x"], tk["y"], tk["yaw"], period)
+    sensors = _SensorPlayback(run, view, t0, emit, frames) if has_sensors(run, ph) else None
 
     t0_abs = t0 + (float(tk["t"][0]) if n else 0.0)
     emit("/arena", t0_abs, arena_markers(run.config.get("arena", {}), t0_abs,
                                          bool(run.phase_config(ph).get("bumpers", True))))
     for k in range(n):
         t = t0 + float(tk["t"][k])
-        if sensors:  # the IMU samples up to this tick, then the scan and frame taken at it
-            ii = emit_imu(ii, float(tk["t"][k]))
-            while li < len(lt) and lt[li] <= tk["t"][k] + 1e-9:
-                ts = t0 + float(lt[li])
-                emit("/scan", ts, {"header": _header(ts, frames["lidar"]), "angle_min": float(angles[0]),
-                                   "angle_max": float(angles[-1]), "angle_increment": inc, "time_increment": 0.0,
-                                   "scan_time": scan_period, "range_min": float(lidar_cfg.get("range_min_m", 0.0)),
-                                   "range_max": float(lidar_cfg.get("range_max_m", 0.0)),
-                                   "ranges": ranges[li].tolist(), "intensities": []})
-                li += 1
-            while ci < len(ct) and ct[ci] <= tk["t"][k] + 1e-9:
-                ts = t0 + float(ct[ci])
-                emit("/camera/image/compressed", ts, {"header": _header(ts, frames["camera"]), "format": "jpeg",
-                                                      "data": jpegs[ci]})
-                ci += 1
-        ox, oy, oyaw = float(tk["odom_x"][k]), float(tk["odom_y"][k]), float(tk["odom_yaw"][k])
-        px, py, pyaw = float(tk["pose_x"][k]), float(tk["pose_y"][k]), float(tk["pose_yaw"][k])
-        # map -> odom = estimate * odometry^-1, so that map -> odom -> base_link is the estimate
-        cyaw = pyaw - oyaw
-        cx = px - (math.cos(cyaw) * ox - math.sin(cyaw) * oy)
-        cy = py - (math.sin(cyaw) * ox + math.cos(cyaw) * oy)
-        emit("/tf", t, {"transforms": [_tf(t, "map", "odom", cx, cy, cyaw), _tf(t, "odom", "base_link", ox, oy, oyaw)]})
-        emit("/odometry/estimate", t, _odometry(t, "base_link", px, py, pyaw, vt[k], vw[k]))
-        emit("/odometry/truth", t, _odometry(t, "base_link_truth", float(tk["x"][k]), float(tk["y"][k]),
-                                             float(tk["yaw"][k]), tt[k], tw[k]))
+        if sensors is not None:  # the IMU samples up to this tick, then the scan and frame taken at it
+            sensors.imu(float(tk["t"][k]))
+            sensors.scans_and_frames(tk["t"][k])
+        _pose_messages(emit, t, k, tk, twists)
         a, b = bounds[k], bounds[k + 1]
         emit("/snn/spikes", t, {"header": _header(t, ""), "neurons": list(names),
                                 "neuron_index": si[a:b].tolist(), "times": (st[a:b] + t0).tolist()})
         emit("/snn/weights", t, {"header": _header(t, ""), "labels": labels,
                                  "weights": weights[k].tolist()})
-    if sensors:  # the samples of the step after the last tick, which ends the phase
-        emit_imu(ii, math.inf)
+    if sensors is not None:  # the samples of the step after the last tick, which ends the phase
+        sensors.imu(math.inf)
+
+
+def _spikes_by_tick(view, n: int, period: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The phase's spikes (neuron, time) in time order and where each of its ``n`` ticks
+    starts in them: tick k holds the spikes of [t_k, t_k+1); the last, all after it."""
+    si, st = view["spike_i"], view["spike_t"]
+    order = np.argsort(st, kind="stable")
+    si, st = si[order], st[order]
+    edges = np.arange(n + 1) * period - 1e-7  # tick k holds the spikes of [t_k, t_k+1); the last, all after it
+    edges[-1] = np.inf
+    return si, st, np.searchsorted(st, edges)
+
+
+def _pose_messages(emit, t: float, k: int, tk: dict, twists) -> None:
+    """The transforms and both odometries (the estimate, the truth) of tick ``k``."""
+    (vt, vw), (tt, tw) = twists
+    ox, oy, oyaw = float(tk["odom_x"][k]), float(tk["odom_y"][k]), float(tk["odom_yaw"][k])
+    px, py, pyaw = float(tk["pose_x"][k]), float(tk["pose_y"][k]), float(tk["pose_yaw"][k])
+    # map -> odom = estimate * odometry^-1, so that map -> odom -> base_link is the estimate
+    cyaw = pyaw - oyaw
+    cx = px - (math.cos(cyaw) * ox - math.sin(cyaw) * oy)
+    cy = py - (math.sin(cyaw) * ox + math.cos(cyaw) * oy)
+    emit("/tf", t, {"transforms": [_tf(t, "map", "odom", cx, cy, cyaw), _tf(t, "odom", "base_link", ox, oy, oyaw)]})
+    emit("/odometry/estimate", t, _odometry(t, "base_link", px, py, pyaw, vt[k], vw[k]))
+    emit("/odometry/truth", t, _odometry(t, "base_link_truth", float(tk["x"][k]), float(tk["y"][k]),
+                                         float(tk["yaw"][k]), tt[k], tw[k]))
+
+
+class _SensorPlayback:
+    """The recorded IMU samples, LiDAR scans and camera frames of one phase (starting at
+    ``t0`` s of the run), emitted in time order as the ticks reach them."""
+
+    def __init__(self, run: Run, view, t0: float, emit, frames: dict):
+        robot = run.config.get("robot", {})
+        self.lidar_cfg = robot.get("lidar", {})
+        self.lt, self.ranges, self.angles = view["lidar_t"], view["lidar_ranges"], view["lidar_angles"]
+        self.ct, self.jpegs = view["camera_t"], jpeg_frames(view)
+        self.it, self.acc, self.gyr = view["imu_t"], view["imu_accel"], view["imu_gyro"]
+        self.li = self.ci = self.ii = 0
+        self.inc = float(self.angles[1] - self.angles[0]) if len(self.angles) > 1 else 0.0
+        self.scan_period = float(self.lidar_cfg.get("period_s", 0.1))
+        self.t0, self.emit, self.frames = t0, emit, frames
+
+    def imu(self, until: float) -> None:
+        """The IMU samples not yet sent up to time ``until`` (s in the phase)."""
+        it, t0, emit, frames = self.it, self.t0, self.emit, self.frames
+        while self.ii < len(it) and it[self.ii] <= until + 1e-9:
+            ii = self.ii
+            ts = t0 + float(it[ii])
+            emit("/imu", ts, {"header": _header(ts, frames["imu"]), "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0},
+                              "orientation_covariance": UNKNOWN,
+                              "angular_velocity": _vec(*self.gyr[ii].tolist()), "angular_velocity_covariance": ZERO9,
+                              "linear_acceleration": _vec(*self.acc[ii].tolist()),
+                              "linear_acceleration_covariance": ZERO9})
+            self.ii += 1
+
+    def scans_and_frames(self, tick_t) -> None:
+        """The LiDAR scans, then the camera frames, not yet sent up to the tick at
+        ``tick_t`` (s in the phase)."""
+        t0, emit, frames, cfg, angles = self.t0, self.emit, self.frames, self.lidar_cfg, self.angles
+        while self.li < len(self.lt) and self.lt[self.li] <= tick_t + 1e-9:
+            ts = t0 + float(self.lt[self.li])
+            emit("/scan", ts, {"header": _header(ts, frames["lidar"]), "angle_min": float(angles[0]),
+                               "angle_max": float(angles[-1]), "angle_increment": self.inc, "time_increment": 0.0,
+                               "scan_time": self.scan_period, "range_min": float(cfg.get("range_min_m", 0.0)),
+                               "range_max": float(cfg.get("range_max_m", 0.0)),
+                               "ranges": self.ranges[self.li].tolist(), "intensities": []})
+            self.li += 1
+        while self.ci < len(self.ct) and self.ct[self.ci] <= tick_t + 1e-9:
+            ts = t0 + float(self.ct[self.ci])
+            emit("/camera/image/compressed", ts, {"header": _header(ts, frames["camera"]), "format": "jpeg",
+                                                  "data": self.jpegs[self.ci]})
+            self.ci += 1

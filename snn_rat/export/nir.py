@@ -89,38 +89,19 @@ def to_nir(spec: CircuitSpec, weights: np.ndarray | None = None, *, inputs: str 
     meta = metadata(spec, w, inputs=inputs, dt_s=dt_s or spec.dt_s, weight_bits=weight_bits, source=source)
     if layout == "single":
         return _single(spec, w, meta)
+    return _populations(spec, w, meta, inputs)
+
+
+def _populations(spec: CircuitSpec, w: np.ndarray, meta: dict, inputs: str) -> nir.NIRGraph:
+    """The ``populations`` layout (see the module): a LIF node per population (an
+    ``Input`` for a sensor population with ``inputs = "spikes"``), a ``Linear`` per pair of
+    populations and per plastic synapse, an ``Output`` per output population."""
     pops = spec.populations()
     kind_of = {n.name: n.group for n in spec.neurons}
-    pos = {name: pops[kind_of[name]].index(spec.index(name)) for name in spec.names}
-    lif = [n.lif(spec.lif) for n in spec.neurons]
-    nodes: dict[str, nir.NIRNode] = {}
-    edges: list[tuple[str, str]] = []
     sensor_kinds = input_populations(spec)
     neuron_kinds = [k for k in pops if not (inputs == "spikes" and k in sensor_kinds)]
-    for kind, idx in pops.items():
-        n = len(idx)
-        if kind in neuron_kinds:
-            nodes[kind] = nir.LIF(
-                tau=np.array([lif[i].tau_m_s for i in idx]), r=np.ones(n),
-                v_leak=np.array([lif[i].v_rest for i in idx]),
-                v_threshold=np.array([lif[i].v_threshold for i in idx]),
-                v_reset=np.array([lif[i].v_reset for i in idx]))
-            if kind in sensor_kinds:
-                nodes[f"{kind}_drive"] = nir.Input(input_type=np.array([n]))
-                edges.append((f"{kind}_drive", kind))
-        else:
-            nodes[kind] = nir.Input(input_type=np.array([n]))
-    # one Linear per (pre population, post population); each plastic synapse gets its own
-    plastic = set(spec.plastic_indices())
-    mats: dict[str, tuple[str, str, np.ndarray]] = {}
-    for k, s in enumerate(spec.synapses):
-        a, b = kind_of[s.pre], kind_of[s.post]
-        name = f"{s.pre}_to_{s.post}" if k in plastic else f"{a}_to_{b}"
-        if name not in mats:
-            mats[name] = (a, b, np.zeros((len(pops[b]), len(pops[a]))))
-        tau_post = lif[spec.index(s.post)].tau_m_s
-        mats[name][2][pos[s.post], pos[s.pre]] += w[k] * tau_post  # r = 1
-    for name, (a, b, m) in mats.items():
+    nodes, edges = _population_nodes(spec, pops, sensor_kinds, neuron_kinds)
+    for name, (a, b, m) in _linear_weights(spec, w, pops, kind_of).items():
         if b not in nodes or isinstance(nodes[b], nir.Input):
             raise ValueError(f"synapses onto {b!r}, a population exported as an input")
         nodes[name] = nir.Linear(weight=m)
@@ -134,6 +115,42 @@ def to_nir(spec: CircuitSpec, weights: np.ndarray | None = None, *, inputs: str 
     channels.update({f"{k}_drive": channels[k] for k in pops if f"{k}_drive" in nodes})
     meta["channels"] = json.dumps({k: v for k, v in channels.items() if k in nodes})
     return nir.NIRGraph(nodes=nodes, edges=edges, metadata=meta)
+
+
+def _population_nodes(spec: CircuitSpec, pops: dict, sensor_kinds: list[str],
+                      neuron_kinds: list[str]) -> tuple[dict[str, nir.NIRNode], list[tuple[str, str]]]:
+    """Each population's node: a LIF for ``neuron_kinds`` (a sensor population among them
+    with an ``Input`` of its drives, ``<kind>_drive``), an ``Input`` for the others."""
+    nodes: dict[str, nir.NIRNode] = {}
+    edges: list[tuple[str, str]] = []
+    for kind, idx in pops.items():
+        n = len(idx)
+        if kind in neuron_kinds:
+            nodes[kind] = _lif_node(spec, idx)
+            if kind in sensor_kinds:
+                nodes[f"{kind}_drive"] = nir.Input(input_type=np.array([n]))
+                edges.append((f"{kind}_drive", kind))
+        else:
+            nodes[kind] = nir.Input(input_type=np.array([n]))
+    return nodes, edges
+
+
+def _linear_weights(spec: CircuitSpec, w: np.ndarray, pops: dict,
+                    kind_of: dict[str, str]) -> dict[str, tuple[str, str, np.ndarray]]:
+    """The weight matrix ``W = w tau_post`` (``r = 1``) of each ``Linear`` node, by name:
+    one per (pre population, post population), each plastic synapse its own."""
+    pos = {name: pops[kind_of[name]].index(spec.index(name)) for name in spec.names}
+    lif = [n.lif(spec.lif) for n in spec.neurons]
+    plastic = set(spec.plastic_indices())
+    mats: dict[str, tuple[str, str, np.ndarray]] = {}
+    for k, s in enumerate(spec.synapses):
+        a, b = kind_of[s.pre], kind_of[s.post]
+        name = f"{s.pre}_to_{s.post}" if k in plastic else f"{a}_to_{b}"
+        if name not in mats:
+            mats[name] = (a, b, np.zeros((len(pops[b]), len(pops[a]))))
+        tau_post = lif[spec.index(s.post)].tau_m_s
+        mats[name][2][pos[s.post], pos[s.pre]] += w[k] * tau_post  # r = 1
+    return mats
 
 
 def _lif_node(spec: CircuitSpec, idx: list[int]) -> nir.LIF:

@@ -74,14 +74,26 @@ def build(run: Run) -> NWBFile:
     offsets = run.phase_offsets()
     period = period_s(run, phases[0])
     rate = 1.0 / period
+    note = partial_note(run, phases)
+    nwb = _new_file(run, phases, note)
+    _units(nwb, run, phases, offsets)
+    _epochs(nwb, run, phases, offsets, whole=not note)
+    _behaviour(nwb, run, phases, offsets, period, rate)
+    _sensors(nwb, run, phases, offsets, rate)
+    return nwb
+
+
+def _new_file(run: Run, phases: list[str], note: str) -> NWBFile:
+    """The file with the session's description, identifier, fixed dates, the run's
+    configuration as its protocol, and the simulated robot as its subject; ``note``: what a
+    partial run lacks."""
     cfg = run.config
     exp = cfg.get("experiment", {})
     seed = run.info.get("seed", cfg.get("seed", 0))
     ident = f"snn-rat/{exp.get('name', run.kind)}/seed-{seed}/{run.info.get('config_hash', 'unhashed')}"
-    note = partial_note(run, phases)
     if note:
         ident += f"/partial-{'-'.join(phases)}"
-    nwb = NWBFile(
+    return NWBFile(
         session_description=(f"snn-rat run of the experiment '{exp.get('name', run.kind)}' (seed {seed}): "
                              f"{exp.get('description', '')}. A spiking circuit (Brian2) drives a simulated "
                              "differential-drive robot (pybullet) in a circular open field, closed loop; "
@@ -111,8 +123,11 @@ def build(run: Run) -> NWBFile:
                          "open-field experiment, so 'species' names the animal modelled, not the subject."),
             species="Rattus norvegicus", sex="O", age="P0D"),
     )
-    _units(nwb, run, phases, offsets)
-    _epochs(nwb, run, phases, offsets, whole=not note)
+
+
+def _behaviour(nwb: NWBFile, run: Run, phases: list[str], offsets: dict, period: float, rate: float) -> None:
+    """The ``behavior`` module: the true and estimated pose and the odometry (positions and
+    headings), the behaviour mode at every tick and the avoidances."""
     behavior = nwb.create_processing_module("behavior", "Pose of the robot and its behaviour, per control tick")
     pos = Position(name="Position")
     heading = CompassDirection(name="CompassDirection")
@@ -135,8 +150,6 @@ def build(run: Run) -> NWBFile:
                             rate=rate, description=f"behaviour mode at each tick: {MODE_CODES}"))
     if any(ev.get("phase") in phases for ev in run.events):
         behavior.add(_avoidances(run, phases, offsets, mode, period))
-    _sensors(nwb, run, phases, offsets, rate)
-    return nwb
 
 
 def _units(nwb: NWBFile, run: Run, phases: list[str], offsets: dict) -> None:

@@ -70,11 +70,29 @@ def build(run: Run):
     bounds = [(ph, offsets[ph], offsets[ph] + len(run.phase(ph).t) * period_s(run, ph)) for ph in phases]
     t_end = bounds[-1][2]
     x_range = Range1d(0.0, t_end, bounds=(0.0, t_end))
-    names = run.phase(phases[0]).names
     thr = thresholds(run)
-    circuit = run.config.get("circuit", {})
+    plots = [_raster_figure(run, phases, offsets, x_range)]
 
-    # spike raster, one row per neuron, top to bottom in the circuit's order
+    t_tick, _ = run.timeline("t")
+    t_tick = _f32(t_tick)
+    labels = plastic_labels(run, phases[0])
+    if labels:
+        plots.append(_weights_figure(run, labels, x_range, t_tick))
+    plots.append(_vibration_figure(run, phases, offsets, thr, x_range))
+    plots += [_colour_figure(run, c, thr, x_range, t_tick) for c in colors(run, phases[0])]
+    plots.append(_mode_figure(run, x_range, t_tick))
+    for i, p in enumerate(plots):
+        _phases(p, bounds, label=i == 0)
+        p.min_border_left = 90  # the time axes line up
+
+    return row(column(*plots), _path_figure(run, phases, x_range, t_tick))
+
+
+def _raster_figure(run: Run, phases: list[str], offsets: dict, x_range):
+    """The spike raster, one row per neuron, top to bottom in the circuit's order, each
+    population in its colour."""
+    names = run.phase(phases[0]).names
+    circuit = run.config.get("circuit", {})
     ts, ys = [], []
     for ph in phases:
         view = run.phase(ph)
@@ -93,27 +111,29 @@ def build(run: Run):
     raster.yaxis.ticker = FixedTicker(ticks=list(range(len(names))))
     raster.yaxis.major_label_overrides = {i: n for i, n in enumerate(names)}
     raster.ygrid.grid_line_color = None
-    plots = [raster]
+    return raster
 
-    t_tick, _ = run.timeline("t")
-    t_tick = _f32(t_tick)
-    labels = plastic_labels(run, phases[0])
-    if labels:
-        many = len(labels) > 4
-        wp = _time_figure("plastic weights", x_range, 250 if many else 170, "weight (jump / threshold)")
-        for j, lab in enumerate(labels):
-            _, w = run.timeline("plastic_weights", lab)
-            wp.line(t_tick, _f32(w), color=Category10_10[j % 10], line_width=2, legend_label=lab)
-        wp.legend.location = "top_left"
-        wp.legend.click_policy = "hide"      # a click on a label hides its weight
-        if many:                             # many synapses: two rows above the plot, off the traces
-            wp.legend.ncols = math.ceil(len(labels) / 2)
-            wp.legend.label_text_font_size = "7.5pt"
-            wp.legend.glyph_width = 14
-            wp.legend.spacing = 2
-            wp.add_layout(wp.legend[0], "above")
-        plots.append(wp)
 
+def _weights_figure(run: Run, labels: list[str], x_range, t_tick: np.ndarray):
+    """Every plastic weight over the run; a click on a label hides its weight."""
+    many = len(labels) > 4
+    wp = _time_figure("plastic weights", x_range, 250 if many else 170, "weight (jump / threshold)")
+    for j, lab in enumerate(labels):
+        _, w = run.timeline("plastic_weights", lab)
+        wp.line(t_tick, _f32(w), color=Category10_10[j % 10], line_width=2, legend_label=lab)
+    wp.legend.location = "top_left"
+    wp.legend.click_policy = "hide"      # a click on a label hides its weight
+    if many:                             # many synapses: two rows above the plot, off the traces
+        wp.legend.ncols = math.ceil(len(labels) / 2)
+        wp.legend.label_text_font_size = "7.5pt"
+        wp.legend.glyph_width = 14
+        wp.legend.spacing = 2
+        wp.add_layout(wp.legend[0], "above")
+    return wp
+
+
+def _vibration_figure(run: Run, phases: list[str], offsets: dict, thr: dict, x_range):
+    """Every IMU vibration sample, with the vibration neuron's threshold."""
     imu_t = np.concatenate([run.phase(p)["imu_t"] + offsets[p] for p in phases])
     imu_v = np.concatenate([run.phase(p)["imu_vibration"] for p in phases])
     vp = _time_figure("IMU vibration (every sample)", x_range, 170, "m/s^2")
@@ -122,30 +142,31 @@ def build(run: Run):
         vp.add_layout(Span(location=thr["vibration"], dimension="width", line_color="red", line_dash="dashed"))
         vp.add_layout(Label(x=0, y=thr["vibration"], text=f" threshold {thr['vibration']:g} m/s^2", text_color="red",
                             text_font_size="9pt", x_units="screen"))
-    plots.append(vp)
+    return vp
 
-    for c in colors(run, phases[0]):
-        _, frac = run.timeline(f"{c}_fraction")
-        cp = _time_figure(f"{c} fraction of the camera frame", x_range, 150, "fraction", y_range=Range1d(0, 1))
-        cp.line(t_tick, _f32(frac), color=c if c in ("red", "blue", "green", "orange") else "purple", line_width=1.5)
-        if c in thr["colors"]:
-            cp.add_layout(Span(location=thr["colors"][c], dimension="width", line_color="black", line_dash="dashed"))
-            cp.add_layout(Label(x=0, y=thr["colors"][c], text=f" threshold {thr['colors'][c]:g}",
-                                text_font_size="9pt", x_units="screen"))
-        plots.append(cp)
 
+def _colour_figure(run: Run, c: str, thr: dict, x_range, t_tick: np.ndarray):
+    """Colour ``c``'s fraction of the camera frame, with the fraction at which its neuron
+    starts to fire."""
+    _, frac = run.timeline(f"{c}_fraction")
+    cp = _time_figure(f"{c} fraction of the camera frame", x_range, 150, "fraction", y_range=Range1d(0, 1))
+    cp.line(t_tick, _f32(frac), color=c if c in ("red", "blue", "green", "orange") else "purple", line_width=1.5)
+    if c in thr["colors"]:
+        cp.add_layout(Span(location=thr["colors"][c], dimension="width", line_color="black", line_dash="dashed"))
+        cp.add_layout(Label(x=0, y=thr["colors"][c], text=f" threshold {thr['colors'][c]:g}",
+                            text_font_size="9pt", x_units="screen"))
+    return cp
+
+
+def _mode_figure(run: Run, x_range, t_tick: np.ndarray):
+    """The behaviour mode at every tick."""
     _, mode = run.timeline("mode")
     mp = _time_figure("behaviour mode", x_range, 150, "", y_range=Range1d(-0.5, len(MODES) - 0.5))
     mp.step(t_tick, mode.astype(np.int8), mode="after", color="black")
     mp.yaxis.ticker = FixedTicker(ticks=list(range(len(MODES))))
     mp.yaxis.major_label_overrides = dict(enumerate(MODES))
     mp.xaxis.axis_label = "robot time (s) over the whole run"
-    plots.append(mp)
-    for i, p in enumerate(plots):
-        _phases(p, bounds, label=i == 0)
-        p.min_border_left = 90  # the time axes line up
-
-    return row(column(*plots), _path_figure(run, phases, x_range, t_tick))
+    return mp
 
 
 def _path_figure(run: Run, phases: list[str], x_range, t_tick: np.ndarray):
