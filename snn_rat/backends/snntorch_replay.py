@@ -55,9 +55,39 @@ def replay(graph, inputs: dict[str, np.ndarray], n_steps: int) -> dict[str, np.n
     of each ``Input`` node; returns the spike raster of every LIF node."""
     import nir
 
-    meta = graph.metadata
-    dt = float(meta["dt_s"])
+    dt = float(graph.metadata["dt_s"])
     order, preds = _topological(graph)
+    modules = _modules(graph, dt)
+    # feed-forward graph: each node over the whole run at once, in topological order; only
+    # the neurons step through time (a Linear's output is a matrix product of its input)
+    full: dict[str, torch.Tensor] = {}
+    out: dict[str, np.ndarray] = {}
+    with torch.no_grad():
+        for k in order:
+            node = graph.nodes[k]
+            if isinstance(node, nir.Input):
+                full[k] = torch.tensor(np.asarray(inputs[k], dtype=float))
+            elif isinstance(node, nir.Linear):
+                src = full[preds[k][0]]
+                delayed = torch.zeros_like(src)
+                delayed[1:] = src[:-1]  # a spike arrives one step after it is emitted (Brian2)
+                full[k] = modules[k](delayed)
+            elif isinstance(node, nir.LIF):
+                full[k] = _run_leaky(modules[k], sum(full[p] for p in preds[k]))
+                out[k] = full[k].numpy().astype(np.int8)
+            elif isinstance(node, nir.Output):
+                full[k] = full[preds[k][0]]
+            else:
+                raise ValueError(f"node {k}: {type(node).__name__} is not supported by this replay")
+    return out
+
+
+def _modules(graph, dt: float) -> dict[str, object]:
+    """The snnTorch module of every ``LIF`` node (a ``Leaky``, leaking by
+    ``exp(-dt / tau)`` per step) and the torch module of every ``Linear`` (its weight the
+    jump ``r W / tau_post`` decayed once); refuses a LIF that ``Leaky`` cannot be."""
+    import nir
+
     tau_of = {k: np.asarray(n.tau, float) for k, n in graph.nodes.items() if isinstance(n, nir.LIF)}
     modules: dict[str, object] = {}
     for k, node in graph.nodes.items():
@@ -77,41 +107,23 @@ def replay(graph, inputs: dict[str, np.ndarray], n_steps: int) -> dict[str, np.n
             lin = torch.nn.Linear(node.weight.shape[1], node.weight.shape[0], bias=False).double()
             lin.weight.data = torch.tensor(np.asarray(node.weight) * scale[:, None], dtype=torch.float64)
             modules[k] = lin
-    # feed-forward graph: each node over the whole run at once, in topological order; only
-    # the neurons step through time (a Linear's output is a matrix product of its input)
-    full: dict[str, torch.Tensor] = {}
-    out: dict[str, np.ndarray] = {}
-    with torch.no_grad():
-        for k in order:
-            node = graph.nodes[k]
-            if isinstance(node, nir.Input):
-                full[k] = torch.tensor(np.asarray(inputs[k], dtype=float))
-            elif isinstance(node, nir.Linear):
-                src = full[preds[k][0]]
-                delayed = torch.zeros_like(src)
-                delayed[1:] = src[:-1]  # a spike arrives one step after it is emitted (Brian2)
-                full[k] = modules[k](delayed)
-            elif isinstance(node, nir.LIF):
-                drive = sum(full[p] for p in preds[k])
-                leaky = modules[k]
-                mem = torch.zeros(drive.shape[1], dtype=torch.float64)
-                spikes = torch.zeros_like(drive)
-                # Leaky is called on every step with input; in between, with no input and
-                # the membrane below threshold, a step only multiplies it by beta
-                active = torch.nonzero(drive.abs().sum(dim=1) > 0).flatten().tolist()
-                last = -1
-                for step in active:
-                    mem = mem * leaky.beta ** (step - last - 1)
-                    spk, mem = leaky(drive[step], mem)
-                    spikes[step] = spk
-                    last = step
-                full[k] = spikes
-                out[k] = spikes.numpy().astype(np.int8)
-            elif isinstance(node, nir.Output):
-                full[k] = full[preds[k][0]]
-            else:
-                raise ValueError(f"node {k}: {type(node).__name__} is not supported by this replay")
-    return out
+    return modules
+
+
+def _run_leaky(leaky, drive: torch.Tensor) -> torch.Tensor:
+    """The spikes ``(n_steps, n)`` of a ``Leaky`` layer from rest under ``drive``.  Leaky is
+    called on every step with input; in between, with no input and the membrane below
+    threshold, a step only multiplies it by beta."""
+    mem = torch.zeros(drive.shape[1], dtype=torch.float64)
+    spikes = torch.zeros_like(drive)
+    active = torch.nonzero(drive.abs().sum(dim=1) > 0).flatten().tolist()
+    last = -1
+    for step in active:
+        mem = mem * leaky.beta ** (step - last - 1)
+        spk, mem = leaky(drive[step], mem)
+        spikes[step] = spk
+        last = step
+    return spikes
 
 
 def raster_from_trains(trains: list[np.ndarray], dt: float, n_steps: int) -> np.ndarray:
