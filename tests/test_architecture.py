@@ -157,6 +157,26 @@ def test_only_the_backends_package_imports_a_backend_module():
     assert not bad, bad
 
 
+def test_only_the_assembly_layer_builds_a_world_or_a_backend():
+    """``loop/assemble.py`` is the one module that turns an experiment's ``world`` and
+    ``circuit_backend`` into objects (through ``worlds.make_world`` and
+    ``backends.build_backend`` / ``make_backend``); tasks, the loop, exporters, figures
+    and the sweep never build either."""
+    builders = {"make_world", "build_backend", "make_backend"}
+    bad = []
+    for path in PKG.rglob("*.py"):
+        rel = path.relative_to(PKG)
+        if rel.parts[0] in ("worlds", "backends") or rel.as_posix() == "loop/assemble.py":
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Call):
+                f = node.func
+                name = f.id if isinstance(f, ast.Name) else f.attr if isinstance(f, ast.Attribute) else None
+                if name in builders:
+                    bad.append(f"{rel}:{node.lineno} calls {name}")
+    assert not bad, bad
+
+
 def test_no_private_name_is_imported_across_modules():
     bad = [f"{p.relative_to(PKG)}: {'.'.join(m)}.{n}" for p in PKG.rglob("*.py")
            for m, names in _imports(p) for n in names if n.startswith("_") and not n.startswith("__")]

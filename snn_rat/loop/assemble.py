@@ -69,6 +69,15 @@ def build_backend(exp, circuit: CircuitSpec, seed: int, tick_period_s: float, ni
     return build(exp.circuit_backend, circuit, ctx)
 
 
+def build_world(exp, arena: ArenaSpec, robot: RobotSpec, urdf: Path, parallel: bool | None = None):
+    """The experiment's world engine (``world``) from the registry, with its ``gui`` and
+    ``parallel`` (the world in its own process; the experiment's by default)."""
+    from ..worlds import make_world
+
+    return make_world(exp.world, arena, robot, urdf, parallel=exp.parallel if parallel is None else parallel,
+                      gui=exp.gui)
+
+
 def build_loop(exp, files: Files, seed: int = 0, parallel: bool | None = None, nir_path=None):
     """The closed loop of an experiment from its resolved files: world, backend, encoder,
     perception, localiser and controller.  ``parallel``: the world in its own process
@@ -77,14 +86,12 @@ def build_loop(exp, files: Files, seed: int = 0, parallel: bool | None = None, n
     from ..interface.encoder import Encoder, place_field_centres
     from ..perception.localisation import ArenaMap, Localiser
     from ..perception.percept import Perception
-    from ..worlds import make_world
     from ..worlds.spec import link_offset_m
     from .closed_loop import ClosedLoop
 
     f = files
     circuit, bindings = f.circuit, f.bindings
-    world = make_world(exp.world, f.arena, f.robot, f.urdf, parallel=exp.parallel if parallel is None else parallel,
-                       gui=exp.gui)
+    world = build_world(exp, f.arena, f.robot, f.urdf, parallel)
     try:
         backend = build_backend(exp, circuit, seed, f.robot.physics.control_period_s, nir_path)
         cause_idx = {c: tuple(circuit.index(k) for k in bindings.of_channel(c)) for c in ("vibration", "color")}

@@ -163,8 +163,16 @@ def compute(exp: GridFieldsExperiment, seed: int) -> tuple[dict[str, np.ndarray]
     arrays: dict[str, np.ndarray] = {"edges_x": edges[0], "edges_y": edges[1],
                                      "arena_radius_m": np.array(radius)}
     summary: dict = {"reference": {}, "panels": {}, "multi": [], "place": {}, "walk": {}}
+    traj, rate = _walk(exp, seed, ref, radius, arrays, summary)
+    _reference(ref, edges, radius, arrays, summary)
+    _panels(exp, ref, edges, radius, arrays, summary)
+    _place(exp, seed, ref, edges, radius, traj, rate, arrays, summary)
+    return arrays, summary
 
-    # the random walk and the reference cell's spikes along it
+
+def _walk(exp: GridFieldsExperiment, seed: int, ref, radius: float, arrays: dict, summary: dict):
+    """The random walk and the reference cell's spikes along it (a Bernoulli draw per
+    step) with their rate map; returns the walk and the cell's rate along it."""
     rng = seeding.rng(seed, "walk")
     traj = random_walk(exp.walk.motion, exp.walk.duration_s, exp.walk.dt_s, rng)
     rate = ref.rate(traj.xy)
@@ -182,8 +190,12 @@ def compute(exp: GridFieldsExperiment, seed: int) -> tuple[dict[str, np.ndarray]
                        "coverage": float((wmap.occupancy[inside] > 0).mean()),
                        "max_radius_m": float(np.hypot(*traj.xy.T).max()),
                        "spikes": int(spikes.sum()), **{f"map_{k}": v for k, v in _panel(wmap, None).items()}}
+    return traj, rate
 
-    # the reference cell, both models, and its rate along the two grid-frame directions
+
+def _reference(ref, edges, radius: float, arrays: dict, summary: dict) -> None:
+    """The reference cell in both models, and its rate along the two grid-frame directions
+    and the one between them, through its firing centre nearest the arena's."""
     ideal = ideal_rate_map(ref.rate, edges, radius)
     arrays["reference_map"] = ideal.rate
     interference = ideal_rate_map(ref.interference, edges, radius)
@@ -202,7 +214,10 @@ def compute(exp: GridFieldsExperiment, seed: int) -> tuple[dict[str, np.ndarray]
     arrays["profile_distance_m"] = dist
     arrays["profile_origin_m"] = c0
 
-    # the panel grid: one row per parameter
+
+def _panels(exp: GridFieldsExperiment, ref, edges, radius: float, arrays: dict, summary: dict) -> None:
+    """The panel grid (one row per parameter, the others at the reference's) and the
+    several cells of ``[multi]``."""
     rows = {"s": [replace(ref, s=v) for v in exp.panels.s],
             "theta_deg": [replace(ref, theta=math.radians(v)) for v in exp.panels.theta_deg],
             "kappa": [replace(ref, kappa=v, zeta=exp.panels.kappa_at_zeta) for v in exp.panels.kappa],
@@ -216,8 +231,6 @@ def compute(exp: GridFieldsExperiment, seed: int) -> tuple[dict[str, np.ndarray]
             summary["panels"][row].append(_panel(rm, cell))
         arrays[f"panel_{row}"] = np.stack(maps)
         arrays[f"panel_{row}_values"] = np.array(getattr(exp.panels, row), dtype=float)
-
-    # several cells
     maps = []
     for s, th, p1, p2 in exp.multi.cells:
         cell = exp.grid.cell(s=s, theta=math.radians(th), phase=(p1, p2))
@@ -227,7 +240,11 @@ def compute(exp: GridFieldsExperiment, seed: int) -> tuple[dict[str, np.ndarray]
     arrays["multi_maps"] = np.stack(maps)
     arrays["multi_cells"] = np.array(exp.multi.cells, dtype=float)
 
-    # a place cell from grid cells sharing a firing centre
+
+def _place(exp: GridFieldsExperiment, seed: int, ref, edges, radius: float, traj, rate,
+           arrays: dict, summary: dict) -> None:
+    """A place cell from grid cells sharing a firing centre: its map, drive, fields,
+    information, and its spikes along the walk."""
     pc = place_cell_at(exp.place.centre_m, exp.place.s, np.radians(exp.place.theta_deg),
                        threshold=exp.place.threshold, kappa=ref.kappa, zeta=ref.zeta, r_max=ref.r_max)
     prm = ideal_rate_map(pc.rate, edges, radius)
@@ -243,7 +260,6 @@ def compute(exp: GridFieldsExperiment, seed: int) -> tuple[dict[str, np.ndarray]
     place_rate_walk = pc.rate(traj.xy)
     pspikes = seeding.rng(seed, "place_spikes").random(rate.shape) < place_rate_walk * exp.walk.dt_s
     arrays["place_walk_spikes"] = np.flatnonzero(pspikes)
-    return arrays, summary
 
 
 def run(exp: GridFieldsExperiment, seed: int, run_dir, progress=None, overrides=(), stop=None, files=None) -> None:

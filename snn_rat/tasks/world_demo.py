@@ -117,6 +117,69 @@ def _heading_error(info: StepInfo) -> float:
     return wrap_angle(math.atan2(-p.y, -p.x) - p.yaw)
 
 
+class _DemoRecord:
+    """What the demo keeps of every step: a tick row (true and odometry pose, contacts,
+    vibration, colour fractions, wheel speeds, tilt), every IMU sample, every LiDAR scan
+    and a camera frame (with its colour masks) every ``snapshot_every_s``."""
+
+    def __init__(self, colors: tuple[str, ...], snapshot_every_s: float):
+        from ..perception.percept import FrameColors
+
+        self.colors, self.snapshot_every_s = colors, snapshot_every_s
+        self.frame_colors = FrameColors(colors)
+        self.ticks, self.imu_t, self.imu_acc, self.imu_gyro, self.imu_vib = [], [], [], [], []
+        self.scans_t, self.scans_r, self.frames_t, self.frames = [], [], [], []
+        self.masks = {c: [] for c in colors}
+        self.phases: list[str] = []
+
+    def add(self, step: tuple[Observation, StepInfo], phase: str) -> None:
+        from ..perception.color import color_mask
+
+        o, i = step
+        p, q = i.true_pose, o.odom_pose
+        blobs = self.frame_colors(o.camera)
+        self.ticks.append([o.t, p.x, p.y, p.yaw, q.x, q.y, q.yaw, i.wall_contact, i.bumper_contact,
+                           o.imu.peak, *(blobs[c].fraction for c in self.colors),
+                           *o.wheel_speeds, i.tilt_rad])
+        self.phases.append(phase)
+        self.imu_t.append(o.imu.t)
+        self.imu_acc.append(o.imu.accel)
+        self.imu_gyro.append(o.imu.gyro)
+        self.imu_vib.append(o.imu.vibration)
+        if o.lidar.t == o.t:
+            self.scans_t.append(o.t)
+            self.scans_r.append(o.lidar.ranges)
+        if o.camera.t == o.t and (not self.frames_t or o.t - self.frames_t[-1] >= self.snapshot_every_s - 1e-9):
+            self.frames_t.append(o.t)
+            self.frames.append(o.camera.image)
+            for c in self.colors:
+                self.masks[c].append(color_mask(o.camera.image, c))
+
+    def arrays(self, lidar_angles: np.ndarray, phase_names: list[str]) -> dict[str, np.ndarray]:
+        """Every record as an array by name."""
+        colors = self.colors
+        tick_cols = ["t", "x", "y", "yaw", "odom_x", "odom_y", "odom_yaw", "wall_contact",
+                     "bumper_contact", "vibration_peak", *(f"{c}_fraction" for c in colors),
+                     "left_cmd", "right_cmd", "tilt"]
+        tk = np.array(self.ticks, dtype=float)
+        out = {f"tick_{name}": tk[:, i] for i, name in enumerate(tick_cols)}
+        out["tick_phase"] = np.array([phase_names.index(p) for p in self.phases], dtype=np.int8)
+        out["phase_names"] = np.array(phase_names)
+        out["imu_t"] = np.concatenate(self.imu_t)
+        out["imu_accel"] = np.concatenate(self.imu_acc)
+        out["imu_gyro"] = np.concatenate(self.imu_gyro)
+        out["imu_vibration"] = np.concatenate(self.imu_vib)
+        out["lidar_t"] = np.array(self.scans_t)
+        out["lidar_angles"] = lidar_angles
+        out["lidar_ranges"] = np.stack(self.scans_r)
+        out["camera_t"] = np.array(self.frames_t)
+        out["camera_frames"] = np.stack(self.frames)
+        out["colors"] = np.array(colors)
+        for c in colors:
+            out[f"camera_mask_{c}"] = np.stack(self.masks[c])
+        return out
+
+
 def run_world_demo(world, seed: int = 0, script: DemoScript = DemoScript(),
                    snapshot_every_s: float = 1.0, colors: tuple[str, ...] = ("red",),
                    stop=None) -> dict[str, np.ndarray]:
@@ -125,39 +188,11 @@ def run_world_demo(world, seed: int = 0, script: DemoScript = DemoScript(),
     every control tick and ends the demo with :class:`snn_rat.loop.Interrupted`, nothing
     saved (the demo is one file of about a minute of robot time)."""
     from ..loop import Interrupted
-    from ..perception.color import color_mask
-    from ..perception.percept import FrameColors
 
     obs, info = world.reset(seed)
-    ticks, imu_t, imu_acc, imu_gyro, imu_vib = [], [], [], [], []
-    scans_t, scans_r, frames_t, frames, masks = [], [], [], [], {c: [] for c in colors}
-    phases: list[str] = []
+    rec = _DemoRecord(colors, snapshot_every_s)
     phase_names = ["start", "approach", "turn", "follow", "return"]
-
-    frame_colors = FrameColors(colors)
-
-    def record(step: tuple[Observation, StepInfo], phase: str):
-        o, i = step
-        p, q = i.true_pose, o.odom_pose
-        blobs = frame_colors(o.camera)
-        ticks.append([o.t, p.x, p.y, p.yaw, q.x, q.y, q.yaw, i.wall_contact, i.bumper_contact,
-                      o.imu.peak, *(blobs[c].fraction for c in colors),
-                      *o.wheel_speeds, i.tilt_rad])
-        phases.append(phase)
-        imu_t.append(o.imu.t)
-        imu_acc.append(o.imu.accel)
-        imu_gyro.append(o.imu.gyro)
-        imu_vib.append(o.imu.vibration)
-        if o.lidar.t == o.t:
-            scans_t.append(o.t)
-            scans_r.append(o.lidar.ranges)
-        if o.camera.t == o.t and (not frames_t or o.t - frames_t[-1] >= snapshot_every_s - 1e-9):
-            frames_t.append(o.t)
-            frames.append(o.camera.image)
-            for c in colors:
-                masks[c].append(color_mask(o.camera.image, c))
-
-    record((obs, info), "start")
+    rec.add((obs, info), "start")
     gen = scripted_commands(world, script)
     phase, left, right = next(gen)
     n_max = int(round(script.max_s / world.control_period_s))
@@ -166,35 +201,15 @@ def run_world_demo(world, seed: int = 0, script: DemoScript = DemoScript(),
             raise Interrupted(None, signum=getattr(stop, "signum", None))
         step = world.step(left, right)
         obs = step[0]
-        record(step, phase)
+        rec.add(step, phase)
         try:
             phase, left, right = gen.send(step)
         except StopIteration:
             break
     for _ in range(10):  # come to rest so the trace ends quietly
-        record(world.step(0.0, 0.0), "stop")
+        rec.add(world.step(0.0, 0.0), "stop")
     phase_names.append("stop")
-
-    tick_cols = ["t", "x", "y", "yaw", "odom_x", "odom_y", "odom_yaw", "wall_contact",
-                 "bumper_contact", "vibration_peak", *(f"{c}_fraction" for c in colors),
-                 "left_cmd", "right_cmd", "tilt"]
-    tk = np.array(ticks, dtype=float)
-    out = {f"tick_{name}": tk[:, i] for i, name in enumerate(tick_cols)}
-    out["tick_phase"] = np.array([phase_names.index(p) for p in phases], dtype=np.int8)
-    out["phase_names"] = np.array(phase_names)
-    out["imu_t"] = np.concatenate(imu_t)
-    out["imu_accel"] = np.concatenate(imu_acc)
-    out["imu_gyro"] = np.concatenate(imu_gyro)
-    out["imu_vibration"] = np.concatenate(imu_vib)
-    out["lidar_t"] = np.array(scans_t)
-    out["lidar_angles"] = obs.lidar.angles
-    out["lidar_ranges"] = np.stack(scans_r)
-    out["camera_t"] = np.array(frames_t)
-    out["camera_frames"] = np.stack(frames)
-    out["colors"] = np.array(colors)
-    for c in colors:
-        out[f"camera_mask_{c}"] = np.stack(masks[c])
-    return out
+    return rec.arrays(obs.lidar.angles, phase_names)
 
 
 def demo_summary(data: dict[str, np.ndarray], threshold: float) -> dict:
@@ -248,7 +263,7 @@ def run(exp: WorldDemoExperiment, seed: int, run_dir, progress=None, overrides: 
     (``files``: the arena, robot, URDF and bindings as :func:`load_world_files` loaded
     them; read again when not given)."""
     from ..results import store
-    from ..worlds import make_world
+    from ..loop.assemble import build_world
 
     arena, robot, urdf, bindings = files if files is not None else load_world_files(exp, overrides)
     cfg = store.read_json(run_dir / "config.json")
@@ -256,7 +271,7 @@ def run(exp: WorldDemoExperiment, seed: int, run_dir, progress=None, overrides: 
     store.write_json(run_dir / "config.json", cfg)
     colors = tuple(dict.fromkeys(a.color for a in arena.arcs))
     wall0 = time.perf_counter()
-    with make_world(exp.world, arena, robot, urdf, parallel=False, gui=exp.gui) as world:
+    with build_world(exp, arena, robot, urdf, parallel=False) as world:
         data = run_world_demo(world, seed, exp.script, colors=colors, stop=stop)
     wall = time.perf_counter() - wall0
     summary = demo_summary(data, vibration_threshold(bindings))
