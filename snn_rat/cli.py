@@ -1,4 +1,4 @@
-"""Command line: ``snn-rat run | sweep | export | view | world | plot``.
+"""Command line: ``snn-rat run | sweep | export | view | world | plot | report``.
 
 Arguments, output folders and progress only; the work is done by library functions.
 """
@@ -154,6 +154,19 @@ def cmd_sweep(args) -> int:
     return 1 if failed else 0
 
 
+def cmd_report(args) -> int:
+    """``snn-rat report SWEEP_DIR -o FILE.md``: see :mod:`snn_rat.sweeps.markdown`."""
+    from .sweeps.markdown import write_report
+
+    written = write_report(args.sweep, args.output, force=args.force, partial=args.partial)
+    print(f"wrote {written.path}: {written.points} point{'s' if written.points != 1 else ''}, "
+          f"{written.runs_complete} of {written.runs} runs")
+    if written.runs_complete < written.runs:
+        print(f"snn-rat: partial: {written.runs - written.runs_complete} of {written.runs} runs not in the "
+              f"statistics", file=sys.stderr)
+    return 0
+
+
 def cmd_run(args) -> int:
     from .experiment import check_seed, prepare, run_experiment, summary_lines
     from .progress import Progress
@@ -181,10 +194,8 @@ PARTIAL_HELP = ("write a run that is not whole (cut short, or lacking a file its
                 "holds, and the output says which")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="snn-rat", description=__doc__.splitlines()[0])
-    sub = p.add_subparsers(dest="command", required=True)
-
+def add_run(sub) -> None:
+    """``snn-rat run``: its arguments."""
     from .experiment import DEFAULT_EXPERIMENT
 
     r = sub.add_parser("run", help="run an experiment file into a run folder, with its figures")
@@ -197,6 +208,11 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--quiet", action="store_true",
                    help="no progress (otherwise on stderr: a bar per phase, or a line every 10%% when not a terminal)")
     r.set_defaults(func=cmd_run, parser=r)
+
+
+def add_sweep(sub) -> None:
+    """``snn-rat sweep`` (alias ``seeds``): its arguments."""
+    from .experiment import DEFAULT_EXPERIMENT
 
     sw = sub.add_parser("sweep", aliases=["seeds"],
                         help="run an experiment over seeds and a grid of values, on Dask; statistics and figures")
@@ -216,8 +232,22 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--quiet", action="store_true", help="no progress lines")
     sw.set_defaults(func=cmd_sweep, parser=sw)
 
-    ex = sub.add_parser("export", help="export the circuit (nir) or a run (nwb, mcap) to an exchange format")
-    exs = ex.add_subparsers(dest="format", required=True)
+
+def add_report(sub) -> None:
+    """``snn-rat report``: its arguments."""
+    rp = sub.add_parser("report", help="write a sweep folder's statistics as a Markdown result file, headed by "
+                                       "the sweep's command and commit")
+    rp.add_argument("sweep", help="sweep folder, as snn-rat sweep --out wrote it")
+    rp.add_argument("-o", "--output", required=True, help="the .md file to write")
+    rp.add_argument("--force", action="store_true", help="replace an existing file")
+    rp.add_argument("--partial", action="store_true",
+                    help="report a sweep that is not finished (runs missing, stopped or failed): the runs it holds, "
+                         "and the file's head says how many")
+    rp.set_defaults(func=cmd_report, parser=rp)
+
+
+def add_export_nir(exs) -> None:
+    """``snn-rat export nir``: its arguments."""
     en = exs.add_parser("nir", help="the circuit as a NIR graph (nir.read can load it)")
     en.add_argument("circuit", nargs="?", default="associative", help="circuit file or name in circuits/")
     en.add_argument("--run", help="take the circuit and its learned weights from this run folder")
@@ -234,6 +264,13 @@ def build_parser() -> argparse.ArgumentParser:
     en.add_argument("--partial", action="store_true", help="with --run: take the weights of a run that is not whole "
                                                            "(cut short, or lacking a file its config names)")
     en.set_defaults(func=cmd_export_nir, parser=en)
+
+
+def add_export(sub) -> None:
+    """``snn-rat export nir|nwb|mcap``: its arguments."""
+    ex = sub.add_parser("export", help="export the circuit (nir) or a run (nwb, mcap) to an exchange format")
+    exs = ex.add_subparsers(dest="format", required=True)
+    add_export_nir(exs)
     for fmt, what, suffix in (("nwb", "a run as Neurodata Without Borders (pynwb, NWB Widgets, Neurosift)", "nwb"),
                               ("mcap", "a run as MCAP of ROS 2 messages (Foxglove, ros2 bag play)", "mcap")):
         e = exs.add_parser(fmt, help=what)
@@ -243,6 +280,9 @@ def build_parser() -> argparse.ArgumentParser:
         e.add_argument("--partial", action="store_true", help=PARTIAL_HELP)
         e.set_defaults(func=cmd_export_run, parser=e)
 
+
+def add_view(sub) -> None:
+    """``snn-rat view``: its arguments."""
     v = sub.add_parser("view", help="write a run as one self-contained HTML page (zoomable plots, path)")
     v.add_argument("run", help="run folder")
     v.add_argument("-o", "--output", help="the .html file to write (default: RUN/view.html)")
@@ -250,6 +290,9 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--partial", action="store_true", help=PARTIAL_HELP)
     v.set_defaults(func=cmd_view, parser=v)
 
+
+def add_world(sub) -> None:
+    """``snn-rat world``: its arguments."""
     w = sub.add_parser("world", help="drive a scripted path through an arena and plot every sensor")
     w.add_argument("arena", nargs="?", default="open_field",
                    help="arena file, or a name in sim/arenas (default: open_field)")
@@ -261,9 +304,20 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--gui", action="store_true", help="open pybullet's window (needs a display)")
     w.set_defaults(func=cmd_world, parser=w)
 
+
+def add_plot(sub) -> None:
+    """``snn-rat plot``: its arguments."""
     pl = sub.add_parser("plot", help="redraw the figures of a saved run")
     pl.add_argument("run", help="run folder")
     pl.set_defaults(func=cmd_plot, parser=pl)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``snn-rat`` parser: one subcommand each, in the order ``--help`` lists them."""
+    p = argparse.ArgumentParser(prog="snn-rat", description=__doc__.splitlines()[0])
+    sub = p.add_subparsers(dest="command", required=True)
+    for add in (add_run, add_sweep, add_export, add_view, add_world, add_plot, add_report):
+        add(sub)
     return p
 
 
