@@ -318,7 +318,8 @@ def point_lines(info: dict, point: dict) -> list[str]:
         return lines + ["No complete run: no statistics.", ""]
     if not shown:
         return lines + ["The runs' summaries hold no numeric outcome.", ""]
-    lines += ["| outcome | n | median | mean | 95% CI of the median |", "|---|---|---|---|---|"]
+    level = f"{info['bootstrap'].get('level', 0.95):.0%}"
+    lines += [f"| outcome | n | median | mean | {level} CI of the median |", "|---|---|---|---|---|"]
     for k in shown:
         o = point["outcomes"][k]
         lines.append(f"| `{k}` | {o.get('n', 0)} | {number(o.get('median'))} | {number(o.get('mean'))} | "
@@ -334,7 +335,7 @@ def point_lines(info: dict, point: dict) -> list[str]:
                               f"{number(o.get('median_difference'))} | [{number(o.get('ci_low'))}, "
                               f"{number(o.get('ci_high'))}] | {number(o.get('wilcoxon_p'))} |")
     if paired:
-        lines += ["", "| paired phases | outcome | n | median difference | 95% CI | Wilcoxon p |",
+        lines += ["", f"| paired phases | outcome | n | median difference | {level} CI | Wilcoxon p |",
                   "|---|---|---|---|---|---|", *paired]
     return lines + [""]
 
