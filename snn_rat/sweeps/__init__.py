@@ -24,6 +24,7 @@ The modules, each with its own part:
 - :mod:`.table`: ``results.csv`` (:func:`flatten`, :class:`Row`, :func:`read_row`);
 - :mod:`.statistics`: ``sweep.json`` (through :mod:`snn_rat.analysis.stats`);
 - :mod:`.report`: the text ``snn-rat sweep`` prints;
+- :mod:`.markdown`: a sweep folder as a Markdown result file (``snn-rat report``);
 - :mod:`.orchestrate`: :func:`sweep`, start to end, resumable and fault tolerant.
 """
 

@@ -22,7 +22,7 @@ class FixedPointFormat:
     table).  ``trace_max_spikes``: the trace value (in spikes, ``x`` of the spike form)
     that the trace's range is sized for."""
 
-    weight_bits: int = 4     # the smallest format of docs/PORTING.md's porting table that still learns
+    weight_bits: int = 4     # the smallest format of the porting table (docs/results/porting.md) that still learns
     trace_bits: int = 7
     membrane_bits: int = 24
     decay_bits: int = 12

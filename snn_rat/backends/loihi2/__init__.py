@@ -15,8 +15,8 @@ and Lava's Loihi 2 simulation can be compared step for step.
 ``w`` is the circuit's jump weight (threshold 1), ``vth`` the LIF's 17-bit threshold,
 ``e`` one exponent per connection; traces count spikes (7 bits) and decay with Lava's
 stochastic rounding, ``eta_eff = m_b 2^(e_b - 5)``.  A spike at Lava's time step ``T`` is
-Brian2's step ``T - 1``.  docs/PORTING.md has the whole mapping, the timing and the
-comparison with Lava and Brian2.
+Brian2's step ``T - 1``.  docs/PORTING.md has the whole mapping and the timing;
+docs/results/lava.md the comparison with Lava and Brian2.
 """
 
 from .backend import Loihi2Backend
