@@ -8,7 +8,8 @@ import pytest
 from snn_rat.spatial import (GridCell, firing_centres, grid_rate, interference_rate,
                              landmark_response, nearest_centre_distance, observe_landmarks,
                              phase_shift_vector, place_cell_at, remapped_rate, rotation,
-                             spacing_m, to_global, to_grid_frame, to_local, wrap_angle)
+                             spacing_m, to_global, to_grid_frame, to_local)
+from snn_rat.core.angles import wrap_angle
 from snn_rat.spatial.grid import U_CENTRE, basis
 
 PAPER_SIM = GridCell.from_vector([1.0, math.pi / 4, 0.5, 0.0], kappa=5.0, zeta=0.3, r_max=10.0)

@@ -7,6 +7,8 @@ import math
 
 import numpy as np
 
+from ..core.angles import wrap_angle
+
 
 def onsets(flag: np.ndarray) -> np.ndarray:
     """Indices where a boolean series turns on."""
@@ -39,7 +41,7 @@ def distance_to_arc(x: np.ndarray, y: np.ndarray, arena, color: str = "red") -> 
             continue
         c, h = math.radians(arc.center_deg), math.radians(arc.width_deg) / 2
         phi = np.arctan2(y, x)
-        d = np.abs((phi - c + np.pi) % (2 * np.pi) - np.pi)
+        d = np.abs(wrap_angle(phi - c))
         r = np.hypot(x, y)
         inside = d <= h
         ends = [(R * math.cos(c + s * h), R * math.sin(c + s * h)) for s in (-1, 1)]

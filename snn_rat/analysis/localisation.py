@@ -2,15 +2,16 @@
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
+
+from ..core.angles import wrap_angle
 
 
 def pose_errors(x, y, yaw, est_x, est_y, est_yaw) -> tuple[np.ndarray, np.ndarray]:
     """Position error (m) and absolute heading error (rad, wrapped) per sample."""
     pos = np.hypot(np.asarray(x) - est_x, np.asarray(y) - est_y)
-    head = np.abs((np.asarray(yaw) - est_yaw + math.pi) % (2 * math.pi) - math.pi)
+    head = np.abs(wrap_angle(np.asarray(yaw) - est_yaw))
     return pos, head
 
 

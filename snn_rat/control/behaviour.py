@@ -44,7 +44,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..spatial.place import wrap_angle
+from ..core.angles import wrap_angle
 
 MODES = ("explore", "backup", "turn", "escape", "orient")
 ESCAPE_AT_WALL = ("explore", "follow")

@@ -41,6 +41,7 @@ from pathlib import Path
 import numpy as np
 from mcap_ros2.writer import Writer
 
+from ..core.angles import wrap_angle
 from ..results.store import Run
 from .common import (atomic_path, check_output, has_sensors, jpeg_frames, partial_note, period_s, plastic_labels,
                      require_phases, require_whole)
@@ -95,7 +96,7 @@ def _tf(t: float, parent: str, child: str, x: float, y: float, yaw: float, z: fl
 def _twist(x: np.ndarray, y: np.ndarray, yaw: np.ndarray, period: float) -> tuple[np.ndarray, np.ndarray]:
     """Forward speed (m/s, base frame) and yaw rate (rad/s) by backward differences."""
     dx, dy = np.diff(x, prepend=x[:1]), np.diff(y, prepend=y[:1])
-    dyaw = np.angle(np.exp(1j * np.diff(yaw, prepend=yaw[:1])))
+    dyaw = wrap_angle(np.diff(yaw, prepend=yaw[:1]))
     v = (dx * np.cos(yaw) + dy * np.sin(yaw)) / period
     return v, dyaw / period
 

@@ -63,6 +63,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..core.angles import wrap_angle
 from ..core.linalg import dot, matmul
 from ..worlds.observation import Pose
 from .wall import RayDirections, WallFix, fit_wall
@@ -122,10 +123,6 @@ class ArenaMap:
                 for col, a0, a1 in self.arcs if col == color]
 
 
-def _wrap(a):
-    return (np.asarray(a) + math.pi) % (2 * math.pi) - math.pi
-
-
 def _rot(a: float) -> np.ndarray:
     c, s = math.cos(a), math.sin(a)
     return np.array([[c, -s], [s, c]])
@@ -135,7 +132,7 @@ def landmark_weight(dd: float, dth: float, sigma_d: float, sigma_theta: float) -
     """Eq. 8 for one landmark, in scalars (the estimator calls it several times a tick):
     ``exp(-dd^2 / sigma_d^2 - wrap(dth)^2 / sigma_theta^2)``; the same number as
     :func:`snn_rat.spatial.place.landmark_response` with one landmark (tested)."""
-    dth = (dth + math.pi) % (2 * math.pi) - math.pi
+    dth = wrap_angle(dth)
     return math.exp(-dd * dd / (sigma_d * sigma_d) - dth * dth / (sigma_theta * sigma_theta))
 
 
@@ -167,7 +164,7 @@ class Localiser:
 
     @property
     def pose(self) -> Pose:
-        return Pose(float(self.s[0]), float(self.s[1]), float(_wrap(self.s[2])))
+        return Pose(float(self.s[0]), float(self.s[1]), float(wrap_angle(self.s[2])))
 
     def update(self, obs, colors: dict) -> Pose:
         """Fold in the tick's odometry, and the scan and frame when they are new."""
@@ -208,7 +205,7 @@ class Localiser:
         c0, s0 = math.cos(self._odom[2]), math.sin(self._odom[2])
         ex, ey = odom[0] - self._odom[0], odom[1] - self._odom[1]
         dx, dy = c0 * ex + s0 * ey, -s0 * ex + c0 * ey          # R(-o_psi) (o_k - o_k-1)
-        dpsi = (odom[2] - self._odom[2] + math.pi) % (2 * math.pi) - math.pi
+        dpsi = wrap_angle(odom[2] - self._odom[2])
         c, s_ = math.cos(self.s[2]), math.sin(self.s[2])
         mx, my = c * dx - s_ * dy, s_ * dx + c * dy              # R(psi) delta
         self.s[0] += mx
@@ -266,7 +263,7 @@ class Localiser:
         D = end - k
         q = dot(D, D)
         pred = math.atan2(D[1], D[0]) - self.s[2]
-        nu = float(_wrap(bearing - pred))
+        nu = float(wrap_angle(bearing - pred))
         lp = landmark_weight(0.0, bearing - pred, sp.sigma_d_m, self.sigma_theta)
         psi = self.s[2]
         dk = np.array([-math.sin(psi) * self.o_cam[0] - math.cos(psi) * self.o_cam[1],
@@ -302,7 +299,7 @@ class Localiser:
         cs, sn = np.cos(poses[:, 2]), np.sin(poses[:, 2])
         kx = poses[:, 0] + cs * self.o_cam[0] - sn * self.o_cam[1]
         ky = poses[:, 1] + sn * self.o_cam[0] + cs * self.o_cam[1]
-        out = [_wrap(b - (np.arctan2(e[1] - ky, e[0] - kx) - poses[:, 2])) for b, e in edges]
+        out = [wrap_angle(b - (np.arctan2(e[1] - ky, e[0] - kx) - poses[:, 2])) for b, e in edges]
         return np.stack(out, axis=1)
 
     def _find(self, fix: WallFix, edges) -> None:
@@ -318,7 +315,7 @@ class Localiser:
         tol = math.radians(self.spec.init_tol_deg)
         if np.max(np.abs(fres[j])) > tol:
             return
-        away = np.abs(_wrap(phi - fine[j])) > math.radians(20.0)
+        away = np.abs(wrap_angle(phi - fine[j])) > math.radians(20.0)
         if np.any(cost[away] < tol):
             return  # another pose explains what is seen as well: look further
         self.s = self._poses_on_circle(fix, np.array([fine[j]]))[0]

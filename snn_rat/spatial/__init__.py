@@ -6,12 +6,12 @@ from .grid import (GridCell, firing_centres, grid_rate, interference_rate, latti
                    nearest_centre_distance, phase_for_centre, phase_shift_vector, rate_profile,
                    spacing_m, to_grid_frame)
 from .motion import RandomWalkSpec, Trajectory, path_stats, random_walk
-from .place import PlaceCell, landmark_response, observe_landmarks, place_cell_at, wrap_angle
+from .place import PlaceCell, landmark_response, observe_landmarks, place_cell_at
 
 __all__ = [
     "GridCell", "firing_centres", "grid_rate", "interference_rate", "lattice_orientation",
     "nearest_centre_distance", "phase_for_centre", "phase_shift_vector", "rate_profile",
     "spacing_m", "to_grid_frame", "remapped_rate", "rotation", "to_global", "to_local",
     "RandomWalkSpec", "Trajectory", "path_stats", "random_walk", "PlaceCell",
-    "landmark_response", "observe_landmarks", "place_cell_at", "wrap_angle",
+    "landmark_response", "observe_landmarks", "place_cell_at",
 ]

@@ -24,6 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..core.angles import wrap_angle
+
 
 @dataclass(frozen=True)
 class RandomWalkSpec:
@@ -101,19 +103,19 @@ def random_walk(spec: RandomWalkSpec, duration_s: float, dt_s: float, rng: np.ra
         turn = w * dt_s
         if r > 0 and dist < spec.wall_distance_m:
             phi = math.atan2(y, x)
-            rel = math.remainder(th - phi, 2 * math.pi)
+            rel = wrap_angle(th - phi)
             if abs(rel) < math.pi / 2:  # heading outwards
                 target = math.copysign(math.pi / 2, rel) if rel != 0 else math.pi / 2
                 tau = spec.tau_wall_s * max(dist, 1e-3) / spec.wall_distance_m
                 turn += (target - rel) * (1.0 - math.exp(-dt_s / tau))
         mid = th + turn / 2
         x_new, y_new = x + v * dt_s * math.cos(mid), y + v * dt_s * math.sin(mid)
-        th = math.remainder(th + turn, 2 * math.pi)
+        th = wrap_angle(th + turn)
         r_new = math.hypot(x_new, y_new)
         if r_new > r_max:  # hard limit: stay inside, slide along the wall
             x_new, y_new = x_new * r_max / r_new, y_new * r_max / r_new
             phi = math.atan2(y_new, x_new)
-            rel = math.remainder(th - phi, 2 * math.pi)
+            rel = wrap_angle(th - phi)
             if abs(rel) < math.pi / 2:
                 th = phi + math.copysign(math.pi / 2, rel if rel != 0 else 1.0)
         x, y = x_new, y_new

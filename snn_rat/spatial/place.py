@@ -9,11 +9,11 @@ place cell centred on ``c`` takes grid cells whose lattices share a firing centr
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from ..core.angles import wrap_angle
 from .grid import GridCell, grid_rate, phase_for_centre
 
 
@@ -52,12 +52,6 @@ def place_cell_at(centre, s_values, theta_values, threshold: float = 0.7, kappa:
     cells = tuple(GridCell(s, th, phase_for_centre(s, th, centre), kappa=kappa, zeta=zeta)
                   for s, th in zip(s_values, theta_values))
     return PlaceCell(cells, threshold=threshold, r_max=r_max)
-
-
-def wrap_angle(a) -> np.ndarray:
-    """Wrap angles (rad) to (-pi, pi]."""
-    w = np.remainder(np.asarray(a, dtype=float) + math.pi, 2 * math.pi) - math.pi
-    return np.where(w == -math.pi, math.pi, w)
 
 
 def observe_landmarks(p, heading, landmarks):

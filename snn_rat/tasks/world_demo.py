@@ -22,7 +22,8 @@ import numpy as np
 
 from ..core.config import to_dict
 from ..worlds import DEFAULT_WORLD, WORLDS
-from ..worlds.observation import Observation, StepInfo, wrap_angle
+from ..core.angles import wrap_angle
+from ..worlds.observation import Observation, StepInfo
 from .base import Task, load_world_files
 
 KIND = "world_demo"
@@ -68,7 +69,7 @@ class WorldDemoExperiment:
 
 def _sector_min(obs: Observation, center_rad: float, half_width_rad: float) -> float:
     a = obs.lidar.angles
-    sel = np.abs(np.vectorize(wrap_angle)(a - center_rad)) <= half_width_rad
+    sel = np.abs(wrap_angle(a - center_rad)) <= half_width_rad
     r = obs.lidar.ranges[sel]
     return float(r.min()) if r.size else math.inf
 

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from ..core.registry import load_entry
 from .check import check_world
-from .observation import CameraFrame, ImuReading, LidarScan, Observation, Pose, StepInfo, vibration, wrap_angle
+from .observation import CameraFrame, ImuReading, LidarScan, Observation, Pose, StepInfo, vibration
 from .protocol import WorldProtocol
 
 # engine name -> "module:factory"
@@ -29,4 +29,4 @@ def make_world(engine: str, arena, robot, urdf, **options):
 
 
 __all__ = ["CameraFrame", "DEFAULT_WORLD", "ImuReading", "LidarScan", "Observation", "Pose", "StepInfo", "WORLDS",
-           "WorldProtocol", "check_world", "make_world", "vibration", "wrap_angle"]
+           "WorldProtocol", "check_world", "make_world", "vibration"]

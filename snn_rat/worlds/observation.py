@@ -12,7 +12,6 @@ sees it.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -28,12 +27,6 @@ def vibration(accel: np.ndarray, g: float = G_STANDARD) -> np.ndarray:
     """
     accel = np.asarray(accel, dtype=float)
     return np.sqrt(accel[..., 0] ** 2 + accel[..., 1] ** 2 + (accel[..., 2] - g) ** 2)
-
-
-def wrap_angle(a: float) -> float:
-    """Wrap an angle to (-pi, pi]."""
-    w = math.remainder(a, 2 * math.pi)
-    return math.pi if w == -math.pi else w
 
 
 @dataclass

@@ -29,7 +29,11 @@ one tick earlier: ``weight_end`` and ``plastic_weights_end`` of associative_lear
 quantisation seed 3, which fire the motion neuron in training's last tick, changed
 (0.8564 -> 0.8694); nothing else did.  Re-made with the arrays and the platform when the
 small products of the loop stopped going through BLAS (:mod:`snn_rat.core.linalg`); what
-moved is listed in that commit's message.
+moved is listed in that commit's message.  Re-made when every angle wrap became the one
+exact wrap to ``(-pi, pi]`` of :mod:`snn_rat.core.angles`: the pose estimate's arrays (by at
+most 7.1e-15), the heading and position error measures of the summaries (at most 3e-13
+deg) and 16 bins of the grid-field walk map (1.8e-15) moved; every spike, count, rate,
+event and discrete value stayed the same.
 """
 
 from __future__ import annotations

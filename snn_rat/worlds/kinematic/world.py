@@ -36,7 +36,8 @@ import numpy as np
 from ...core import seeding
 from ...core.timebase import ratio
 from ..protocol import InProcessWorld
-from ..observation import CameraFrame, ImuReading, LidarScan, Observation, Pose, StepInfo, vibration, wrap_angle
+from ...core.angles import wrap_angle
+from ..observation import CameraFrame, ImuReading, LidarScan, Observation, Pose, StepInfo, vibration
 from ..spec import COLORS_RGBA, ArenaSpec, RobotSpec, link_offset_m
 
 RESET_OPTIONS = ("bumpers", "start", "cue_offset_deg", "cues_off_at_s")

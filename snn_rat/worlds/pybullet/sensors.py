@@ -13,7 +13,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import pybullet as pb
 
-from ..observation import CameraFrame, ImuReading, LidarScan, Pose, vibration, wrap_angle
+from ...core.angles import wrap_angle
+from ..observation import CameraFrame, ImuReading, LidarScan, Pose, vibration
 from .bodies import RobotBody, link_pose
 from ..spec import CameraSpec, ImuSpec, LidarSpec, OdometrySpec, RobotSpec
 

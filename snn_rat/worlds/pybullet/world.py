@@ -26,7 +26,8 @@ from pybullet_utils import bullet_client
 
 from ...core import seeding
 from ...core.timebase import ratio
-from ..observation import Observation, Pose, StepInfo, wrap_angle
+from ...core.angles import wrap_angle
+from ..observation import Observation, Pose, StepInfo
 from ..protocol import InProcessWorld
 from .bodies import ArenaBodies, RobotBody, build_arena, hide_cues, link_pose, load_robot_body
 from .sensors import Camera, Imu, Lidar, Odometry
