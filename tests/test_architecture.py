@@ -283,12 +283,12 @@ def _functions(tree):
             yield node
 
 
-def test_sweeps_modules_and_functions_stay_short():
+def test_no_module_of_the_package_over_400_lines_and_no_function_over_60():
     long = []
-    for path in (PKG / "sweeps").rglob("*.py"):
-        text = path.read_text()
+    for path in sorted(PKG.rglob("*.py")):
+        rel, text = path.relative_to(PKG), path.read_text()
         if text.count("\n") > 400:
-            long.append(f"{path.name}: {text.count(chr(10))} lines")
-        long += [f"{path.name}:{f.name}: {f.end_lineno - f.lineno + 1} lines"
+            long.append(f"{rel}: {text.count(chr(10))} lines")
+        long += [f"{rel}:{f.lineno} {f.name}: {f.end_lineno - f.lineno + 1} lines"
                  for f in _functions(ast.parse(text)) if f.end_lineno - f.lineno + 1 > 60]
     assert not long, long
