@@ -10,6 +10,7 @@ is an error rather than silently ignored.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import traceback
@@ -49,13 +50,18 @@ def load_experiment(name: str | Path, overrides: tuple[str, ...] = (), *, resolv
 
 def _canonical(obj):
     """Plain data for hashing: dataclasses as dicts, paths by file name only (a path
-    differs between machines and installs, the file it names does not)."""
+    differs between machines and installs, the file it names does not).  A dataclass's
+    keys named in its ``HASH_NEUTRAL`` (name -> default) are left out at that default:
+    keys added after runs were first hashed, so that those runs keep their hash."""
     if isinstance(obj, Path):
         return obj.name
-    obj = to_dict(obj)
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        neutral = getattr(type(obj), "HASH_NEUTRAL", {})
+        return {f.name: _canonical(getattr(obj, f.name)) for f in dataclasses.fields(obj)
+                if not (f.name in neutral and getattr(obj, f.name) == neutral[f.name])}
     if isinstance(obj, dict):
         return {str(k): _canonical(v) for k, v in obj.items()}
-    if isinstance(obj, list):
+    if isinstance(obj, (list, tuple)):
         return [_canonical(v) for v in obj]
     return obj
 

@@ -134,18 +134,41 @@ def step(state: BehaviourState, motion_spikes: float, cause: str, color_bearing:
             and (respond_to is None or cause in respond_to)):
         event = Avoidance(cause, int(motion_spikes))
         state = _start_avoidance(cause, color_bearing, memory_bearing, dt_s, spec, rng)
+    return (*_go_on(state, nearest, side, dt_s, spec, rng, cruise_m_s, orient), event)
 
+
+def motor_step(state: BehaviourState, motor_spikes: int, backup: bool, side: float, wall: tuple[float, float],
+               dt_s: float, spec: BehaviourSpec, rng: np.random.Generator, cruise_m_s: float,
+               orient: bool = False) -> tuple[BehaviourState, float, float, bool]:
+    """One control tick of a circuit that decides (:mod:`snn_rat.control.motor`):
+    ``motor_spikes``, the motor neurons' spikes of the tick, start an avoidance (at least
+    ``trigger_spikes`` while exploring) that backs up first when ``backup`` (an escape
+    neuron fired) and turns towards ``side`` (+1 left, -1 right, 0 a random side) by an
+    angle drawn from ``turn_deg``.  Returns the new state, forward speed (m/s), turn rate
+    (rad/s) and whether an avoidance started."""
+    nearest, wall_side = wall
+    started = state.mode in ("explore", "orient") and motor_spikes >= spec.trigger_spikes
+    if started:
+        sign = side if side else (1.0 if rng.random() < 0.5 else -1.0)
+        turn_s = math.radians(rng.uniform(*spec.turn_deg)) / spec.turn_rate_rad_s
+        state = (BehaviourState("backup", spec.backup_s, sign, 0.0, turn_s) if backup and spec.backup_s > 0
+                 else _turn(turn_s, sign, spec, dt_s))
+    return (*_go_on(state, nearest, wall_side, dt_s, spec, rng, cruise_m_s, orient), started)
+
+
+def _go_on(state: BehaviourState, nearest: float, side: float, dt_s: float, spec: BehaviourSpec,
+           rng: np.random.Generator, cruise_m_s: float, orient: bool) -> tuple[BehaviourState, float, float]:
+    """The tick after any new avoidance has started: the manoeuvre under way, the orienting
+    turn on the spot, or exploring (an Ornstein-Uhlenbeck turn rate, exactly discretised,
+    with the wall reflex)."""
     if state.mode in ("backup", "turn", "escape"):
-        return (*_manoeuvre(state, nearest, side, dt_s, spec, cruise_m_s), event)
-
+        return _manoeuvre(state, nearest, side, dt_s, spec, cruise_m_s)
     if orient:
-        return BehaviourState("orient", 0.0, state.turn_sign, 0.0), 0.0, spec.orient_rate_rad_s, event
-
-    # explore: OU turn rate, exact discretisation
+        return BehaviourState("orient", 0.0, state.turn_sign, 0.0), 0.0, spec.orient_rate_rad_s
     a = math.exp(-dt_s / spec.tau_turn_s)
     omega = state.omega * a + spec.turn_std_rad_s * math.sqrt(1 - a * a) * float(rng.standard_normal())
     v, w = _explore(omega, nearest, side, spec, cruise_m_s)
-    return BehaviourState("explore", 0.0, state.turn_sign, omega), v, w, event
+    return BehaviourState("explore", 0.0, state.turn_sign, omega), v, w
 
 
 def _start_avoidance(cause: str, color_bearing: float, memory_bearing: float, dt_s: float, spec: BehaviourSpec,

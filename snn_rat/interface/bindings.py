@@ -9,13 +9,18 @@ Input channels (each binding names one neuron of the circuit):
   ``rate_max_hz`` at ``saturation_m_s2``;
 - ``color``: the fraction of the camera frame in the named ``color`` (0-1); silent up to
   ``fraction_min``, then ``rate_min_hz`` rising linearly to ``rate_max_hz`` at
-  ``fraction_max``;
+  ``fraction_max``; ``field = "left"`` or ``"right"`` reads the fraction of that half of
+  the frame only (a visual hemifield; ``"frame"``, the whole, by default);
 - ``grid``: the grid-cell model (eq. 1-3) ``G = [s (cycles/m), theta (deg), phase_1,
   phase_2 (cycles)]`` with ``kappa``, ``zeta`` at the robot's pose estimate, peaking at
   ``rate_max_hz``.
 
 Output actuators: ``avoidance`` (the neuron's spikes start an avoidance, see
-:mod:`snn_rat.control.behaviour`).
+:mod:`snn_rat.control.behaviour`, the controller naming its cause and direction from the
+inputs: :mod:`snn_rat.control.avoidance`), or the motor neurons of a circuit that decides
+itself (:mod:`snn_rat.control.motor`): ``turn_left`` and ``turn_right`` (their spikes start
+an avoidance turning that way; as many of each as the circuit has, their counts summed)
+and ``escape`` (its spikes make the avoidance back up first).
 """
 
 from __future__ import annotations
@@ -28,7 +33,9 @@ from ..core.resources import load_spec
 from ..model.circuit import CircuitSpec
 
 CHANNELS = ("vibration", "color", "grid")
-ACTUATORS = ("avoidance",)
+ACTUATORS = ("avoidance", "turn_left", "turn_right", "escape")
+MOTOR_ACTUATORS = ("turn_left", "turn_right", "escape")  # a circuit that decides direction itself
+FIELDS = ("frame", "left", "right")  # the part of the camera frame a colour input reads
 _FIELDS = {
     "vibration": ("threshold_m_s2", "saturation_m_s2", "rate_min_hz", "rate_max_hz"),
     "color": ("color", "fraction_min", "fraction_max", "rate_min_hz", "rate_max_hz"),
@@ -53,6 +60,15 @@ class InputBinding:
     grid: tuple[float, float, float, float] | None = None
     kappa: float | None = None
     zeta: float | None = None
+    field: str = "frame"
+
+    HASH_NEUTRAL = {"field": "frame"}  # added after runs were hashed: left out of the hash at its default
+
+    @property
+    def key(self) -> str:
+        """The name of the sensor value it reads: the colour (``"red"``), or the colour and
+        the hemifield (``"red/left"``)."""
+        return self.color if self.field == "frame" else f"{self.color}/{self.field}"
 
     def validate(self, check) -> None:
         check.that(self.channel in CHANNELS, "channel", f"must be one of {', '.join(CHANNELS)} (got {self.channel!r})")
@@ -63,11 +79,15 @@ class InputBinding:
                 check.that(given, name, f"is required for a {self.channel!r} input")
             else:
                 check.that(not given, name, f"is not a key of a {self.channel!r} input (its keys: {', '.join(own)})")
+        if self.channel != "color":
+            check.that(self.field == "frame", "field", f"is not a key of a {self.channel!r} input (its keys: "
+                       f"{', '.join(own)})")
         if self.channel == "vibration":
             check.positive(self, "threshold_m_s2", "rate_min_hz")
             check.that(self.saturation_m_s2 > self.threshold_m_s2, "saturation_m_s2", "must be above threshold_m_s2")
             check.that(self.rate_max_hz >= self.rate_min_hz, "rate_max_hz", "must be >= rate_min_hz")
         elif self.channel == "color":
+            check.that(self.field in FIELDS, "field", f"must be one of {', '.join(FIELDS)} (got {self.field!r})")
             check.that(self.color.isidentifier(), "color", f"must name a colour (got {self.color!r})")
             check.positive(self, "rate_min_hz")
             check.that(0 <= self.fraction_min < self.fraction_max <= 1, "fraction_max",
@@ -101,7 +121,25 @@ class Bindings:
 
     def validate(self, check) -> None:
         n = sum(1 for o in self.outputs.values() if o.actuator == "avoidance")
-        check.that(n == 1, "outputs", f"must bind exactly one neuron to the 'avoidance' actuator (got {n})")
+        motor = sum(1 for o in self.outputs.values() if o.actuator in MOTOR_ACTUATORS)
+        turns = {o.actuator for o in self.outputs.values()} & {"turn_left", "turn_right"}
+        check.that((n == 1 and not motor) or (n == 0 and turns == {"turn_left", "turn_right"}), "outputs",
+                   f"must bind exactly one neuron to the 'avoidance' actuator, or, for a circuit that decides its "
+                   f"direction, neurons to both 'turn_left' and 'turn_right' (and optionally 'escape') and none "
+                   f"to 'avoidance' (got {n} avoidance, {motor} motor)")
+
+    @property
+    def decides_direction(self) -> bool:
+        """The circuit's motor neurons say which way to turn (``turn_left`` / ``turn_right``)."""
+        return any(o.actuator in MOTOR_ACTUATORS for o in self.outputs.values())
+
+    def motor(self, actuator: str) -> list[str]:
+        """Names of the neurons bound to ``actuator``, in file order."""
+        return [k for k, o in self.outputs.items() if o.actuator == actuator]
+
+    def colour_keys(self) -> tuple[str, ...]:
+        """The sensor values the colour inputs read (:attr:`InputBinding.key`), in file order."""
+        return tuple(dict.fromkeys(self.inputs[k].key for k in self.of_channel("color")))
 
     def of_channel(self, channel: str) -> list[str]:
         """Names of the neurons bound to ``channel``, in file order."""

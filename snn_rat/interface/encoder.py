@@ -56,8 +56,10 @@ class Encoder:
     def rates(self, pose_xy, vibration_peak: float, color_fractions: dict[str, float],
               vibration_on: bool = True) -> np.ndarray:
         """Target rate (Hz) of every neuron, spec order; unbound neurons get 0.
-        ``pose_xy`` (m) is what the grid neurons read; ``vibration_on = False`` silences
-        the vibration inputs (a test phase)."""
+        ``pose_xy`` (m) is what the grid neurons read; ``color_fractions``: colour ->
+        fraction of the frame, and ``"<colour>/left"`` / ``"<colour>/right"`` -> that of
+        the half frame, for hemifield inputs (:attr:`InputBinding.key`); ``vibration_on =
+        False`` silences the vibration inputs (a test phase)."""
         r = np.zeros(self.n)
         if len(self.grid_idx):
             r[self.grid_idx] = self._grid.rates(pose_xy)
@@ -65,7 +67,7 @@ class Encoder:
             for k, b in self.vibration:
                 r[k] = ramp_rate(vibration_peak, b.threshold_m_s2, b.saturation_m_s2, b.rate_min_hz, b.rate_max_hz)
         for k, b in self.color:
-            r[k] = ramp_rate(color_fractions.get(b.color, 0.0), b.fraction_min, b.fraction_max, b.rate_min_hz,
+            r[k] = ramp_rate(color_fractions.get(b.key, 0.0), b.fraction_min, b.fraction_max, b.rate_min_hz,
                              b.rate_max_hz)
         return r
 

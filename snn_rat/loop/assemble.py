@@ -9,7 +9,9 @@ config hash is taken from them (:func:`snn_rat.experiment.config_hash`), and
 registries only, the world (:func:`snn_rat.worlds.make_world`, ``world = "<engine>"``),
 the backend (:func:`snn_rat.backends.build_backend`, ``circuit_backend = "<name>"``, each
 backend reading its own table of the experiment), the encoder, the perception, the
-localiser and the controller, and couples them in a :class:`~snn_rat.loop.ClosedLoop`.
+localiser and the controller (:class:`~snn_rat.control.motor.MotorController`, reading
+motor spikes only, for bindings whose circuit decides its direction; else the paper's
+:class:`~snn_rat.control.avoidance.AvoidanceController`), and couples them in a :class:`~snn_rat.loop.ClosedLoop`.
 
 The experiment object ``exp`` is the closed-loop task's config; what is read of it here:
 ``arena``, ``robot``, ``circuit``, ``bindings``, ``set``, ``world``, ``parallel``,
@@ -83,6 +85,7 @@ def build_loop(exp, files: Files, seed: int = 0, parallel: bool | None = None, n
     perception, localiser and controller.  ``parallel``: the world in its own process
     (the experiment's ``parallel`` by default)."""
     from ..control.avoidance import AvoidanceController
+    from ..control.motor import MotorController
     from ..interface.encoder import Encoder, place_field_centres
     from ..perception.localisation import ArenaMap, Localiser
     from ..perception.percept import Perception
@@ -99,10 +102,12 @@ def build_loop(exp, files: Files, seed: int = 0, parallel: bool | None = None, n
         encoder = Encoder.from_bindings(circuit, bindings, dt_s=backend.dt_s)
         centres = (place_field_centres(circuit, bindings, encoder, f.arena.radius_m)
                    if exp.behaviour.place_turn == "away_from_memory" else ())
-        controller = AvoidanceController.for_circuit(
-            circuit, bindings.actuator("avoidance"), cause_idx, spec=exp.behaviour,
-            cruise_m_s=f.robot.cruise_speed_m_s, wheel_separation_m=f.robot.wheel_separation_m,
-            place_centres=centres)
+        wheels = dict(spec=exp.behaviour, cruise_m_s=f.robot.cruise_speed_m_s,
+                      wheel_separation_m=f.robot.wheel_separation_m)
+        controller = (MotorController.for_circuit(circuit, bindings, cause_idx, **wheels)
+                      if bindings.decides_direction else
+                      AvoidanceController.for_circuit(circuit, bindings.actuator("avoidance"), cause_idx,
+                                                      place_centres=centres, **wheels))
         localiser = Localiser(exp.localiser, ArenaMap.from_arena(f.arena),
                               link_offset_m(f.urdf, f.robot.camera.link)[:2], mode=exp.localisation)
         return ClosedLoop(backend, world, encoder, Perception(bindings.colors(), exp.behaviour.wall_sector_deg),

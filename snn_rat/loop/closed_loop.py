@@ -242,7 +242,10 @@ class ClosedLoop:
         ps.pending = True
         c3 = clock()
         fractions = {c: b.fraction for c, b in percept.colors.items()}
-        rates = self.encoder.rates((pose.x, pose.y), obs.imu.peak, fractions, vibration_on=ps.vibration_on)
+        seen = dict(fractions)  # and each hemifield's, for inputs that read half the frame
+        for c, b in percept.colors.items():
+            seen[f"{c}/left"], seen[f"{c}/right"] = b.fraction_left, b.fraction_right
+        rates = self.encoder.rates((pose.x, pose.y), obs.imu.peak, seen, vibration_on=ps.vibration_on)
         self.backend.set_drives(self.encoder.drives(rates))
         c4 = clock()
         self._keep_tick(ps, k, obs, info, pose, localised, left, right, percept, plastic_w, state, rates)

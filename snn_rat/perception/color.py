@@ -47,13 +47,17 @@ class ColorBlob:
     """Detection result: pixel ``fraction`` in [0, 1] and centroid ``bearing_rad`` (NaN if
     none); ``left_rad`` / ``right_rad``: bearings of the left and right boundary of the
     widest run of columns holding the colour, NaN where that run reaches the image border
-    (the boundary is then not seen).  Bearings are counter-clockwise positive, 0 ahead."""
+    (the boundary is then not seen).  Bearings are counter-clockwise positive, 0 ahead.
+    ``fraction_left`` / ``fraction_right``: the pixel fraction of the left and right half
+    of the frame (the visual hemifields: columns left and right of the centre)."""
 
     fraction: float
     bearing_rad: float
     centroid_px: float
     left_rad: float = math.nan
     right_rad: float = math.nan
+    fraction_left: float = 0.0
+    fraction_right: float = 0.0
 
 
 def color_mask(image: np.ndarray, color: str, table: dict[str, HsvRange] = COLOR_TABLE) -> np.ndarray:
@@ -87,7 +91,9 @@ def detect_colors(image: np.ndarray, colors: Iterable[str] = ("red",), hfov_deg:
         per_col = mask.sum(axis=0)
         u = float((per_col * cols).sum() / count)
         left, right = _edges(per_col > 0, w, focal)
-        out[name] = ColorBlob(count / (h * w), math.atan((w / 2 - u) / focal), u, left, right)
+        half = w // 2
+        out[name] = ColorBlob(count / (h * w), math.atan((w / 2 - u) / focal), u, left, right,
+                              float(per_col[:half].sum()) / (h * half), float(per_col[half:].sum()) / (h * (w - half)))
     return out
 
 

@@ -130,7 +130,7 @@ def plot_raster(run: Run, phase: str | None = None, fig=None, window: tuple[floa
 
 def _neuron_color(name: str):
     for prefix, c in (("grid", "tab:blue"), ("place", "tab:green"), ("vibration", "darkorange"),
-                      ("color", "red"), ("motion", "k")):
+                      ("color", "red"), ("motion", "k"), ("turn", "k"), ("escape", "0.3")):
         if name.startswith(prefix):
             return c
     return "0.4"

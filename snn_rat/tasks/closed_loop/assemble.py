@@ -37,12 +37,33 @@ def resolve_files(exp: ClosedLoopExperiment, overrides: tuple[str, ...] = ()) ->
                 raise ConfigError("experiment", f"phases.{name}.lesion[{i}]",
                                   f"{item!r} names no plastic synapse of circuit {circuit.name!r} "
                                   f"(plastic: {', '.join(circuit.plastic_labels())})")
+    if bindings.decides_direction:
+        check_no_host_rule(exp)
     if exp.behaviour.place_turn == "away_from_memory" and not place_grid_inputs(circuit, bindings):
         raise ConfigError("experiment", "behaviour.place_turn",
                           f"'away_from_memory' turns away from the place fields' centres, and circuit "
                           f"{circuit.name!r} has no place neuron with grid inputs")
     check_memory(exp, files)
     return files
+
+
+def check_no_host_rule(exp: ClosedLoopExperiment) -> None:
+    """A circuit whose motor neurons decide the turn (``turn_left`` / ``turn_right``
+    bindings) runs with no rule of the host that reads the causes: refuse the keys that
+    set one."""
+    from ...control.behaviour import BehaviourSpec
+
+    default = BehaviourSpec()
+    for key in ("backup_causes", "place_turn", "place_turn_deg"):
+        if getattr(exp.behaviour, key) != getattr(default, key):
+            raise ConfigError("experiment", f"behaviour.{key}",
+                              "is a rule of the host that reads an avoidance's cause; with turn_left / turn_right "
+                              "bindings the circuit decides (an escape neuron backs the robot up): remove it")
+    for name, p in exp.phases.items():
+        if p.respond_to is not None:
+            raise ConfigError("experiment", f"phases.{name}.respond_to",
+                              "is a rule of the host that drops motor spikes by their cause; with turn_left / "
+                              "turn_right bindings, unbind the neuron the robot must not act on instead")
 
 
 def lesioned(circuit, lesion: tuple[str, ...]) -> list[int]:
