@@ -20,17 +20,54 @@ def run_measures(run, phase: str = "test") -> dict:
     return turn_measures(ticks, [e for e in run.events if e["phase"] == phase], arena, MODES.index("turn"))
 
 
-def main(argv=None) -> int:
+def table(paths: list[str], phase: str = "test") -> tuple[list[str], dict]:
+    """One Markdown row per run (its folder's name, the counts of :func:`run_measures`)
+    and the totals."""
     from ...results.store import load_run
 
-    ap = argparse.ArgumentParser(prog="python -m snn_rat.tasks.closed_loop.turns", description="Which way a run's colour avoidances turn")
+    rows, total = [], {}
+    for path in paths:
+        run = load_run(path)
+        m = run_measures(run, phase)
+        for k, v in m.items():
+            total[k] = total.get(k, 0) + v
+        rows.append(f"| {run.path.name} | {m['color_avoidances']} | {m['left_red_behind']} | {m['off_axis']} | "
+                    f"{m['turned_away']} |")
+    return rows, total
+
+
+def main(argv=None) -> int:
+    import sys
+    from pathlib import Path
+
+    ap = argparse.ArgumentParser(prog="python -m snn_rat.tasks.closed_loop.turns",
+                                 description="Which way a run's colour avoidances turn")
     ap.add_argument("runs", nargs="+")
     ap.add_argument("--phase", default="test")
+    ap.add_argument("--out", help="write the table as Markdown to this file (refused if it exists, unless --force)")
+    ap.add_argument("--force", action="store_true")
     args = ap.parse_args(argv)
-    for path in args.runs:
-        m = run_measures(load_run(path), args.phase)
-        print(f"{path}: {m['color_avoidances']} colour avoidances, {m['left_red_behind']} leave red behind; "
-              f"{m['off_axis']} off-axis onsets, {m['turned_away']} turn away from red's side")
+    if args.out and Path(args.out).exists() and not args.force:
+        print(f"{args.out}: exists; pass --force to replace it", file=sys.stderr)
+        return 2
+    rows, total = table(args.runs, args.phase)
+    share = (lambda a, b: f"{a} of {b} ({100 * a / b:.0f}%)" if b else f"{a} of 0")
+    lines = ["| run | colour avoidances | leave red behind | off-axis onsets | turn away from red's side |",
+             "|---|---|---|---|---|", *rows,
+             f"| all | {total.get('color_avoidances', 0)} | {share(total.get('left_red_behind', 0), total.get('color_avoidances', 0))} "
+             f"| {total.get('off_axis', 0)} | {share(total.get('turned_away', 0), total.get('off_axis', 0))} |"]
+    print("\n".join(lines))
+    if args.out:
+        from ...results.store import atomic_write
+
+        out = Path(args.out)
+        head = [f"# Which way the `{args.phase}` phase's colour avoidances turn", "",
+                "Made by `python -m snn_rat.tasks.closed_loop.turns " + " ".join(args.runs) + f" --phase {args.phase}"
+                f" --out {args.out}` (`snn_rat.analysis.turns`: leave red behind = |bearing of the red arc's "
+                "centre| > 90 deg 3 s after the onset; off-axis = >= 10 deg to one side at the onset, turning "
+                "away = the first tick of the turn rotates away from that side; all from the true pose).", ""]
+        text = ("\n".join(head + lines) + "\n").encode()
+        atomic_write(out, lambda fh: fh.write(text))
     return 0
 
 
