@@ -21,14 +21,15 @@ import math
 
 import numpy as np
 
-from ..core.angles import wrap_angle
+from ..spatial.place import observe_landmarks
 
 def arc_bearing(x, y, yaw, arena, color: str = "red") -> np.ndarray:
     """Bearing (rad, in ``(-pi, pi]``) of the centre of the first ``color`` arc from each pose."""
     arc = next(a for a in arena.arcs if a.color == color)
     c = math.radians(arc.center_deg)
-    cx, cy = arena.radius_m * math.cos(c), arena.radius_m * math.sin(c)
-    return wrap_angle(np.arctan2(cy - np.asarray(y), cx - np.asarray(x)) - np.asarray(yaw))
+    centre = [(arena.radius_m * math.cos(c), arena.radius_m * math.sin(c))]
+    pos = np.stack(np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float)), axis=-1)
+    return observe_landmarks(pos, yaw, centre)[1][..., 0]
 
 
 def turn_measures(ticks: dict, events: list[dict], arena, turn_mode: int, after_s: float = 3.0,

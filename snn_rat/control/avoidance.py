@@ -44,6 +44,33 @@ def attribute(counts: np.ndarray, w_in: np.ndarray, cause_idx: dict[str, tuple[i
     return "color" if q["color"] >= q["place"] else "place"
 
 
+def inputs_onto(circuit, posts: set[int]) -> tuple[tuple[float, ...], tuple[tuple[int, int], ...]]:
+    """The synapses onto the neurons ``posts`` (indices): each neuron's summed static weight
+    onto them (0 where none) and ``(slot, neuron)`` of each plastic synapse onto them,
+    ``slot`` its index in the backend's ``plastic_weights()``."""
+    w = [0.0] * len(circuit.neurons)
+    slot = {k: j for j, k in enumerate(circuit.plastic_indices())}
+    p_in = []
+    for k, syn in enumerate(circuit.synapses):
+        if circuit.index(syn.post) not in posts:
+            continue
+        i = circuit.index(syn.pre)
+        if k in slot:
+            p_in.append((slot[k], i))
+        else:
+            w[i] += syn.weight
+    return tuple(w), tuple(p_in)
+
+
+def weights_onto(w_static, plastic_in, plastic_weights: np.ndarray) -> np.ndarray:
+    """Each neuron's weight onto the posts of :func:`inputs_onto` now: its static weight plus
+    the plastic weights (the backend's, now) of its plastic synapses."""
+    w = np.array(w_static, dtype=float)
+    for j, i in plastic_in:
+        w[i] += plastic_weights[j]
+    return w
+
+
 def memory_centre(place_centres, w_in) -> tuple[float, float] | None:
     """The centre of the place memory: ``c = sum_i w_i c_i / sum_i w_i`` over the place
     fields' centres ``(neuron, x, y)`` (m), ``w_i = max(w_in[neuron], 0)`` each neuron's
@@ -83,26 +110,12 @@ class AvoidanceController:
     def for_circuit(cls, circuit, motion: str, cause_idx: dict[str, tuple[int, ...]], **kw) -> "AvoidanceController":
         """The controller of ``circuit`` with ``motion`` bound to the avoidance."""
         m = circuit.index(motion)
-        w = [0.0] * len(circuit.neurons)
-        plastic = set(circuit.plastic_indices())
-        slot = {k: j for j, k in enumerate(circuit.plastic_indices())}
-        p_in = []
-        for k, syn in enumerate(circuit.synapses):
-            if circuit.index(syn.post) != m:
-                continue
-            i = circuit.index(syn.pre)
-            if k in plastic:
-                p_in.append((slot[k], i))
-            else:
-                w[i] += syn.weight
-        return cls(motion_idx=m, cause_idx=cause_idx, w_static=tuple(w), plastic_in=tuple(p_in), **kw)
+        w, p_in = inputs_onto(circuit, {m})
+        return cls(motion_idx=m, cause_idx=cause_idx, w_static=w, plastic_in=p_in, **kw)
 
     def weights_in(self, plastic_weights: np.ndarray) -> np.ndarray:
         """Each neuron's weight onto the motion neuron now."""
-        w = np.array(self.w_static, dtype=float)
-        for j, i in self.plastic_in:
-            w[i] += plastic_weights[j]
-        return w
+        return weights_onto(self.w_static, self.plastic_in, plastic_weights)
 
     def cue_bearing(self, colors: dict) -> float:
         """Bearing (rad) of the bound colour covering most of the frame; NaN if none shows."""

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import behaviour as bh
-from .avoidance import attribute
+from .avoidance import attribute, inputs_onto, weights_onto
 
 
 @dataclass(frozen=True)
@@ -53,20 +53,9 @@ class MotorController:
     def for_circuit(cls, circuit, bindings, cause_idx: dict[str, tuple[int, ...]], **kw) -> "MotorController":
         """The controller of ``circuit`` with the motor neurons ``bindings`` name."""
         idx = {a: tuple(circuit.index(k) for k in bindings.motor(a)) for a in ("turn_left", "turn_right", "escape")}
-        motor = set(idx["turn_left"] + idx["turn_right"] + idx["escape"])
-        w = [0.0] * len(circuit.neurons)
-        slot = {k: j for j, k in enumerate(circuit.plastic_indices())}
-        p_in = []
-        for k, syn in enumerate(circuit.synapses):
-            if circuit.index(syn.post) not in motor:
-                continue
-            i = circuit.index(syn.pre)
-            if k in slot:
-                p_in.append((slot[k], i))
-            else:
-                w[i] += syn.weight
+        w, p_in = inputs_onto(circuit, set(idx["turn_left"] + idx["turn_right"] + idx["escape"]))
         return cls(left_idx=idx["turn_left"], right_idx=idx["turn_right"], escape_idx=idx["escape"],
-                   cause_idx=cause_idx, w_static=tuple(w), plastic_in=tuple(p_in), **kw)
+                   cause_idx=cause_idx, w_static=w, plastic_in=p_in, **kw)
 
     @property
     def motor_idx(self) -> tuple[int, ...]:
@@ -89,10 +78,7 @@ class MotorController:
 
     def cause(self, counts: np.ndarray, plastic_weights) -> str:
         """What delivered the motor neurons' charge this tick (for the record only)."""
-        w = np.array(self.w_static, dtype=float)
-        for j, i in self.plastic_in:
-            w[i] += plastic_weights[j]
-        return attribute(counts, w, self.cause_idx or {})
+        return attribute(counts, weights_onto(self.w_static, self.plastic_in, plastic_weights), self.cause_idx or {})
 
     def step(self, state: bh.BehaviourState, counts: np.ndarray, colors: dict, wall: tuple[float, float],
              dt_s: float, rng: np.random.Generator, orient: bool = False, plastic_weights=(),

@@ -137,10 +137,6 @@ class Bindings:
         """Names of the neurons bound to ``actuator``, in file order."""
         return [k for k, o in self.outputs.items() if o.actuator == actuator]
 
-    def colour_keys(self) -> tuple[str, ...]:
-        """The sensor values the colour inputs read (:attr:`InputBinding.key`), in file order."""
-        return tuple(dict.fromkeys(self.inputs[k].key for k in self.of_channel("color")))
-
     def of_channel(self, channel: str) -> list[str]:
         """Names of the neurons bound to ``channel``, in file order."""
         return [k for k, b in self.inputs.items() if b.channel == channel]

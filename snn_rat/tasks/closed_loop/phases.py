@@ -12,9 +12,9 @@ from ...core.config import to_dict
 from ...results import store
 from ...results.schema import SENSOR_STREAMS, streams_for
 
-from ...loop.assemble import Files, build_loop
+from ...loop.assemble import Files
 
-from .assemble import lesioned, resolve_files
+from .assemble import lesioned, make_loop
 from .config import BLUE_ZONE_STREAM, START_MARGIN_M, ZONE_STREAM, ClosedLoopExperiment, PhaseSpec
 from .metrics import summarize
 
@@ -111,8 +111,8 @@ def run(exp: ClosedLoopExperiment, seed: int, run_dir, progress=None, overrides:
     """
     from ...loop import Interrupted, PhaseFailed
 
-    f = files or resolve_files(exp, overrides)
-    loop = build_loop(exp, f, seed, nir_path=run_dir / "circuit.nir")  # written by a backend built from NIR
+    loop, f = make_loop(exp, seed, overrides, files=files,
+                        nir_path=run_dir / "circuit.nir")  # written by a backend built from NIR
     records, events, learned = [], [], None
     try:
         cfg = store.read_json(run_dir / "config.json")
