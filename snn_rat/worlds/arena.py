@@ -10,7 +10,7 @@ and bearings grow counter-clockwise.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from ..core.config import Check
 
@@ -34,18 +34,34 @@ def _check_color(check: Check, name: str, value: str) -> None:
                f"must be one of {', '.join(sorted(COLORS_RGBA))} (got {value!r})")
 
 
+BANDS = ("full", "lower", "upper")  # the heights of the wall an arc may cover
+
+
 @dataclass(frozen=True)
 class WallArc:
-    """A coloured stretch of the wall: the visual cue (red by default)."""
+    """A coloured stretch of the wall: the visual cue (red by default), ``width_deg`` wide
+    about the bearing ``center_deg``.  ``band``: the height it covers, ``"full"`` (the
+    wall's whole height), ``"lower"`` or ``"upper"`` (the lower or upper half of
+    ``wall_height_m``).  Two arcs may share bearings only in different halves: a compound
+    cue (a red lower band under a blue upper one) whose elements look the same alone or
+    together.  A band is paint only: the wall is one wall to the LiDAR and to the body."""
 
     color: str = "red"
     center_deg: float = 0.0
     width_deg: float = 60.0
+    band: str = "full"
+    HASH_NEUTRAL = {"band": "full"}  # added after runs were hashed: left out of the hash at its default
 
     def validate(self, check: Check) -> None:
         _check_color(check, "color", self.color)
         check.that(0 < self.width_deg <= 360, "width_deg",
                    f"must be in (0, 360] (got {self.width_deg!r})")
+        check.that(self.band in BANDS, "band", f"must be one of {', '.join(BANDS)} (got {self.band!r})")
+
+    def overlaps(self, other: "WallArc") -> bool:
+        """Whether the two arcs share bearings (arcs that only touch at an end do not)."""
+        d = abs((self.center_deg - other.center_deg + 180.0) % 360.0 - 180.0)
+        return d < (self.width_deg + other.width_deg) / 2
 
 
 @dataclass(frozen=True)
@@ -179,6 +195,12 @@ class ArenaSpec:
                    f"must be >= 48 so the wall reads as a circle (got {self.segments!r})")
         _check_color(check, "wall_color", self.wall_color)
         _check_color(check, "floor_color", self.floor_color)
+        for j, b in enumerate(self.arcs):
+            for i, a in enumerate(self.arcs[:j]):
+                check.that(not a.overlaps(b) or (a.band != b.band and "full" not in (a.band, b.band)),
+                           f"arcs[{j}].band", f"= {b.band!r}: arcs[{j}] shares bearings with arcs[{i}] "
+                           f"(band {a.band!r}); arcs that overlap must cover different halves of the wall, "
+                           f"band = \"lower\" and band = \"upper\"")
         for i, bf in enumerate(self.bumpers):
             for x, y in bf.corners():
                 r = math.hypot(x, y)
@@ -235,8 +257,49 @@ class ArenaSpec:
         dx, dy = x - cx, y - cy
         return abs(c * dx + s * dy) <= a and abs(-s * dx + c * dy) <= b
 
+    def banded(self) -> bool:
+        """Whether some arc covers only half the wall's height (the worlds then paint each
+        wall segment's lower and upper half apart)."""
+        return any(a.band != "full" for a in self.arcs)
+
+    def segment_bands(self) -> list[tuple[str, str]]:
+        """Colour names of each wall segment's lower and upper half (the two equal where no
+        band covers it); segment k spans bearings [k, k+1] * 360/segments."""
+        out = []
+        for k in range(self.segments):
+            mid = (k + 0.5) * 360.0 / self.segments
+            lower = upper = self.wall_color
+            for arc in self.arcs:  # later arcs paint over earlier ones
+                d = (mid - arc.center_deg + 180.0) % 360.0 - 180.0
+                if abs(d) <= arc.width_deg / 2:
+                    lower = arc.color if arc.band != "upper" else lower
+                    upper = arc.color if arc.band != "lower" else upper
+            out.append((lower, upper))
+        return out
+
+    def showing(self, cues=None, offset_deg: float = 0.0, floor_color: str | None = None) -> "ArenaSpec":
+        """The arena as a phase shows it: every arc turned counter-clockwise by
+        ``offset_deg``; with ``cues`` (colour names) the arcs of other colours painted in the
+        wall's colour; with ``floor_color`` the floor repainted.  The shape (walls, bars,
+        zones) is the same.  Raises ValueError for a colour the worlds do not know."""
+        arena = self
+        if offset_deg:
+            arena = replace(arena, arcs=tuple(replace(a, center_deg=a.center_deg + offset_deg) for a in arena.arcs))
+        if cues is not None:
+            if isinstance(cues, str) or not all(isinstance(c, str) for c in cues):
+                raise ValueError(f"reset option cues must be a list of colour names (got {cues!r})")
+            arena = replace(arena, arcs=tuple(a if a.color in cues else replace(a, color=self.wall_color)
+                                              for a in arena.arcs))
+        if floor_color is not None:
+            if floor_color not in COLORS_RGBA:
+                raise ValueError(f"reset option floor_color must be one of {', '.join(sorted(COLORS_RGBA))} "
+                                 f"(got {floor_color!r})")
+            arena = replace(arena, floor_color=floor_color)
+        return arena
+
     def segment_colors(self) -> list[str]:
-        """Colour name of each wall segment; segment k spans bearings [k, k+1] * 360/segments."""
+        """Colour name of each wall segment; segment k spans bearings [k, k+1] * 360/segments
+        (an arc's band paints the segment too: :meth:`segment_bands` tells the halves apart)."""
         out = []
         for k in range(self.segments):
             mid = (k + 0.5) * 360.0 / self.segments

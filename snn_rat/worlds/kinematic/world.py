@@ -18,8 +18,9 @@ gives vibrations of tens of m/s^2 and flat driving well under the paper's thresh
 The LiDAR casts each ray from its link's position against the wall's inner circle,
 ``|p + t d| = radius_m``; the camera casts one ray per pixel column the same way and
 paints the rows between the floor and the wall's top by the wall's colour at the hit
-bearing (the arcs of the arena, turned by ``cue_offset_deg``), the floor below and a grey
-background above, with pixel noise.  Odometry integrates the wheels with the robot's
+bearing (the arcs of the arena, turned by ``cue_offset_deg``; a banded arc paints only the
+rows of its half of the wall's height), the floor below and a grey background above, with
+pixel noise.  Odometry integrates the wheels with the robot's
 calibration errors and slip, the heading from the gyro (or the wheels), as the pybullet
 engine's does.  Not modelled: inertia, friction and tipping, the bars as obstacles to
 the LiDAR, shadows and lighting.
@@ -40,7 +41,7 @@ from ...core.angles import wrap_angle
 from ..observation import CameraFrame, ImuReading, LidarScan, Observation, Pose, StepInfo, vibration
 from ..spec import COLORS_RGBA, ArenaSpec, RobotSpec, link_offset_m
 
-RESET_OPTIONS = ("bumpers", "start", "cue_offset_deg", "cues_off_at_s")
+RESET_OPTIONS = ("bumpers", "start", "cue_offset_deg", "cues_off_at_s", "cues", "floor_color")
 BODY_RADIUS_M = 0.15   # the base's footprint, for the wall
 BACKGROUND_RGB = (200, 200, 200)
 
@@ -85,7 +86,9 @@ class KinematicWorld(InProcessWorld):
     def reset(self, seed: int, options: dict | None = None) -> tuple[Observation, StepInfo]:
         """Options as the pybullet engine's: ``bumpers`` (bool), ``start`` (a :class:`Pose`),
         ``cue_offset_deg`` (the arcs turned counter-clockwise), ``cues_off_at_s`` (the arcs
-        painted in the wall's colour from that time on)."""
+        painted in the wall's colour from that time on), ``cues`` (colour names: the arcs
+        of other colours in the wall's colour for the whole phase), ``floor_color`` (the
+        floor repainted)."""
         options = dict(options or {})
         unknown = sorted(set(options) - set(RESET_OPTIONS))
         if unknown:
@@ -94,6 +97,7 @@ class KinematicWorld(InProcessWorld):
         if off is not None and not (isinstance(off, (int, float)) and off >= 0):
             raise ValueError(f"reset option cues_off_at_s must be a time >= 0 s (got {off!r})")
         a = self.arena
+        self.shown = a.showing(options.get("cues"), floor_color=options.get("floor_color"))
         self.bumpers = a.bumpers_enabled if options.get("bumpers") is None else bool(options["bumpers"])
         start = options.get("start") or Pose(a.start.x_m, a.start.y_m, math.radians(a.start.yaw_deg))
         self.x, self.y, self.yaw = float(start.x), float(start.y), float(start.yaw)
@@ -218,15 +222,21 @@ class KinematicWorld(InProcessWorld):
         r = np.where((r >= sp.range_min_m) & (r <= sp.range_max_m), r, np.inf)
         return LidarScan(t=t, angles=self.angles.copy(), ranges=r)
 
-    def _wall_rgb(self, bearing_deg: np.ndarray, t: float) -> np.ndarray:
-        a = self.arena
-        rgb = np.tile(np.array(COLORS_RGBA[a.wall_color][:3]), (len(bearing_deg), 1))
+    def _wall_rgb(self, bearing_deg: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """The wall's colour at each bearing: of its lower and of its upper half (0-1)."""
+        a = self.shown
+        lower = np.tile(np.array(COLORS_RGBA[a.wall_color][:3]), (len(bearing_deg), 1))
+        upper = lower.copy()
         if self.cues_off_at is not None and t >= self.cues_off_at - 1e-9:
-            return rgb
+            return lower, upper
         for arc in a.arcs:  # later arcs paint over earlier ones
             d = (bearing_deg - arc.center_deg - self.cue_offset_deg + 180.0) % 360.0 - 180.0
-            rgb[np.abs(d) <= arc.width_deg / 2] = COLORS_RGBA[arc.color][:3]
-        return rgb
+            on = np.abs(d) <= arc.width_deg / 2
+            if arc.band != "upper":
+                lower[on] = COLORS_RGBA[arc.color][:3]
+            if arc.band != "lower":
+                upper[on] = COLORS_RGBA[arc.color][:3]
+        return lower, upper
 
     def _frame(self, t: float) -> CameraFrame:
         sp, a = self.robot_spec.camera, self.arena
@@ -235,11 +245,12 @@ class KinematicWorld(InProcessWorld):
         bearing = self.yaw + self.col_angles
         d = _ray_circle(px, py, np.cos(bearing), np.sin(bearing), a.radius_m)
         hit = np.degrees(np.arctan2(py + d * np.sin(bearing), px + d * np.cos(bearing))) % 360.0
-        wall = self._wall_rgb(hit, t) * 255.0
-        floor = np.array(COLORS_RGBA[a.floor_color][:3]) * 255.0
+        lower, upper = self._wall_rgb(hit, t)
+        floor = np.array(COLORS_RGBA[self.shown.floor_color][:3]) * 255.0
         height = self.row_tan[:, None] * d[None, :] + zc        # the height each pixel's ray meets the wall at
+        wall = np.where((height > a.wall_height_m / 2)[..., None], upper[None, :, :] * 255.0, lower[None, :, :] * 255.0)
         img = np.where((height < 0)[..., None], floor, np.where((height > a.wall_height_m)[..., None],
-                                                                np.array(BACKGROUND_RGB, float), wall[None, :, :]))
+                                                                np.array(BACKGROUND_RGB, float), wall))
         img = img + self.rng["camera"].normal(0.0, sp.noise_std, img.shape)
         return CameraFrame(t=t, image=np.clip(np.rint(img), 0, 255).astype(np.uint8), hfov_deg=sp.hfov_deg)
 

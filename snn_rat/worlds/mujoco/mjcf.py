@@ -68,18 +68,27 @@ def bar_vertices(width: float, top_width: float, length: float, height: float) -
 
 def _arena(world: ET.Element, asset: ET.Element, arena: ArenaSpec, bumpers: bool, colors: list[str]) -> None:
     """Floor, wall boxes (segment k spans bearings [k, k+1] 2 pi / segments) and bars
-    (each its colliding mesh and the box the sensors see)."""
+    (each its colliding mesh and the box the sensors see).  In an arena with banded arcs
+    (:meth:`ArenaSpec.banded`) each segment is two stacked boxes of half the wall's height,
+    ``wall<k>`` below ``wall<k>_upper``, so that the camera's rays read each half's colour;
+    their inner faces are the one-box wall's, so the LiDAR's ranges are the same."""
     half = arena.radius_m + arena.wall_thickness_m + 0.5
     ET.SubElement(world, "geom", name="floor", type="plane", size=_f(half, half, 0.05), pos="0 0 0",
                   rgba=_rgba(arena.floor_color), friction=_f(arena.floor_friction, 0, 0), group=str(GROUP_ARENA))
     n, t, h = arena.segments, arena.wall_thickness_m, arena.wall_height_m
     half_len = (arena.radius_m + t) * math.tan(math.pi / n)  # outer faces meet: no gaps
     r = arena.radius_m + t / 2
+    bands = arena.segment_bands() if arena.banded() else None
     for k in range(n):
         beta = (k + 0.5) * 2 * math.pi / n
-        ET.SubElement(world, "geom", name=f"wall{k}", type="box", size=_f(t / 2, half_len, h / 2),
-                      pos=_f(r * math.cos(beta), r * math.sin(beta), h / 2), euler=_f(0, 0, beta),
-                      rgba=_rgba(colors[k]), group=str(GROUP_ARENA))
+        x, y = r * math.cos(beta), r * math.sin(beta)
+        if bands is None:
+            ET.SubElement(world, "geom", name=f"wall{k}", type="box", size=_f(t / 2, half_len, h / 2),
+                          pos=_f(x, y, h / 2), euler=_f(0, 0, beta), rgba=_rgba(colors[k]), group=str(GROUP_ARENA))
+            continue
+        for name, z, color in ((f"wall{k}", h / 4, bands[k][0]), (f"wall{k}_upper", 3 * h / 4, bands[k][1])):
+            ET.SubElement(world, "geom", name=name, type="box", size=_f(t / 2, half_len, h / 4),
+                          pos=_f(x, y, z), euler=_f(0, 0, beta), rgba=_rgba(color), group=str(GROUP_ARENA))
     if not bumpers:
         return
     for i, bf in enumerate(arena.bumpers):

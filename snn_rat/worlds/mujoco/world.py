@@ -36,7 +36,7 @@ from ..spec import COLORS_RGBA, ArenaSpec, RobotSpec, link_offset_m
 from .mjcf import build_mjcf
 from .sensors import Imu, Lidar, RayCamera, lamp_normals, rotation
 
-RESET_OPTIONS = ("bumpers", "start", "cue_offset_deg", "cues_off_at_s")
+RESET_OPTIONS = ("bumpers", "start", "cue_offset_deg", "cues_off_at_s", "cues", "floor_color")
 SETTLE_STEPS = 20
 
 
@@ -59,6 +59,9 @@ class ArenaGeoms:
 
     walls: list[int]
     bumpers: list[int] = field(default_factory=list)
+    lower: list[int] = field(default_factory=list)   # per wall segment, its box (its lower half's, if banded)
+    upper: list[int] = field(default_factory=list)   # per wall segment, its upper half's box (banded arenas only)
+    floor: int = -1
 
 
 class MujocoWorld(InProcessWorld):
@@ -96,7 +99,9 @@ class MujocoWorld(InProcessWorld):
         ``bumpers_enabled`` by default), ``start`` (a :class:`Pose`; the arena's start by
         default), ``cue_offset_deg`` (every coloured arc turned counter-clockwise by that
         angle), ``cues_off_at_s`` (the arcs painted in the wall's colour from that time of
-        the phase on, the camera frame taken then included)."""
+        the phase on, the camera frame taken then included), ``cues`` (colour names: the
+        arcs of other colours painted in the wall's colour for the whole phase),
+        ``floor_color`` (the floor repainted, a context's)."""
         options = dict(options or {})
         off = check_reset_options(options)
         a, s = self.arena, self.robot_spec
@@ -104,13 +109,17 @@ class MujocoWorld(InProcessWorld):
         m = self.model = self._model(bumpers)
         names = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, i) or "" for i in range(m.ngeom)]
         self.bodies = ArenaGeoms(walls=[i for i, n in enumerate(names) if n.startswith("wall")],
-                                 bumpers=[i for i, n in enumerate(names) if n.startswith("bar")])
+                                 bumpers=[i for i, n in enumerate(names) if n.startswith("bar")],
+                                 lower=[i for i, n in enumerate(names) if n.startswith("wall") and "_" not in n],
+                                 upper=[i for i, n in enumerate(names) if n.endswith("_upper")],
+                                 floor=names.index("floor"))
         # contacts are classified by geom id range; the bars' sensor boxes ("look...")
         # lie between their meshes but never collide (contype 0)
         self._wall_range = (min(self.bodies.walls), max(self.bodies.walls))
         self._bar_range = (min(self.bodies.bumpers), max(self.bodies.bumpers)) if self.bodies.bumpers else (-1, -2)
-        offset = float(options.get("cue_offset_deg", 0.0))
-        self._paint(offset, hidden=off is not None and off <= 0)
+        self._shown = a.showing(options.get("cues"), float(options.get("cue_offset_deg", 0.0)),
+                                options.get("floor_color"))
+        self._paint(hidden=off is not None and off <= 0)
         self._cues_off_at = off if off is not None and off > 0 else None
         start = options.get("start") or Pose(a.start.x_m, a.start.y_m, math.radians(a.start.yaw_deg))
         self._start(start)
@@ -131,14 +140,17 @@ class MujocoWorld(InProcessWorld):
         self._open_viewer()
         return self._last
 
-    def _paint(self, offset_deg: float, hidden: bool) -> None:
-        """Colour each wall geom by the arena's arcs turned by ``offset_deg`` (all in the
-        wall's colour if ``hidden``)."""
-        a = self.arena
-        arcs = () if hidden else tuple(replace(c, center_deg=c.center_deg + offset_deg) for c in a.arcs)
-        colors = replace(a, arcs=arcs).segment_colors()
-        for k, gid in enumerate(self.bodies.walls):
-            self.model.geom_rgba[gid] = COLORS_RGBA[colors[k]]
+    def _paint(self, hidden: bool) -> None:
+        """Colour the floor and each wall geom as the phase shows the arena (``_shown``:
+        :meth:`ArenaSpec.showing`), every arc in the wall's colour if ``hidden``."""
+        shown = replace(self._shown, arcs=()) if hidden else self._shown
+        bands = shown.segment_bands()
+        rgba = self.model.geom_rgba
+        for k, gid in enumerate(self.bodies.lower):
+            rgba[gid] = COLORS_RGBA[bands[k][0]]
+        for k, gid in enumerate(self.bodies.upper):
+            rgba[gid] = COLORS_RGBA[bands[k][1]]
+        rgba[self.bodies.floor] = COLORS_RGBA[shown.floor_color]
 
     def _start(self, start: Pose) -> None:
         """A fresh ``MjData`` with the robot's base frame on its wheels at ``start``."""
@@ -201,7 +213,7 @@ class MujocoWorld(InProcessWorld):
         self.odometry.update(*self._wheel_angles(), gyro_dtheta=self.imu.pending_yaw_change())
         self.tick += 1
         if self._cues_off_at is not None and self.t >= self._cues_off_at - 1e-9:
-            self._paint(0.0, hidden=True)
+            self._paint(hidden=True)
             self._cues_off_at = None
         self._timing["physics"] += time.perf_counter() - c0
         self._last = self._observe(lidar=self.tick % self.lidar_every == 0,

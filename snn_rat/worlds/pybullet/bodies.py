@@ -51,7 +51,10 @@ class RobotBody:
 
 
 def build_arena(client, arena: ArenaSpec, bumpers: bool) -> ArenaBodies:
-    """Create floor, wall segments and (if ``bumpers``) the bumper bars."""
+    """Create floor, wall segments and (if ``bumpers``) the bumper bars.  The camera sees
+    the wall's inner faces painted piece by piece (:func:`wall_pieces`: a banded arc
+    paints half a segment's height); the boxes the LiDAR and the robot meet are the same
+    whatever the paint."""
     half = arena.radius_m + arena.wall_thickness_m + 0.5
     floor_col = client.createCollisionShape(pb.GEOM_BOX, halfExtents=[half, half, 0.05])
     floor_vis = client.createVisualShape(pb.GEOM_BOX, halfExtents=[half, half, 0.05],
@@ -68,7 +71,6 @@ def build_arena(client, arena: ArenaSpec, bumpers: bool) -> ArenaBodies:
     # one mesh per colour of the wall's inner faces: 2 triangles a segment instead of 12,
     # which halves the cost of a camera frame.
     hidden = client.createVisualShape(pb.GEOM_BOX, halfExtents=extents, rgbaColor=[1, 1, 1, 0])
-    colors = arena.segment_colors()
     walls = []
     for k in range(n):
         beta = (k + 0.5) * 2 * math.pi / n
@@ -79,12 +81,13 @@ def build_arena(client, arena: ArenaSpec, bumpers: bool) -> ArenaBodies:
             baseOrientation=client.getQuaternionFromEuler([0, 0, beta]))
         walls.append(body)
     faces = {}
-    for color in dict.fromkeys(colors):
-        verts, tris, normals = wall_mesh(arena, [k for k, c in enumerate(colors) if c == color])
+    pieces = wall_pieces(arena)
+    for color in dict.fromkeys(c for c, _, _, _ in pieces):
+        verts, tris, normals = wall_mesh(arena, [(k, z0, z1) for c, k, z0, z1 in pieces if c == color])
         vis = client.createVisualShape(pb.GEOM_MESH, vertices=verts, indices=tris, normals=normals,
                                        rgbaColor=COLORS_RGBA[color])
         faces[color] = client.createMultiBody(0, -1, vis)
-    bodies = ArenaBodies(floor=floor, walls=walls, wall_colors=colors, faces=faces)
+    bodies = ArenaBodies(floor=floor, walls=walls, wall_colors=arena.segment_colors(), faces=faces)
     if bumpers:
         bodies.bumpers = add_bumpers(client, arena)
     return bodies
@@ -99,18 +102,31 @@ def hide_cues(client, arena: ArenaSpec, bodies: ArenaBodies) -> None:
             client.changeVisualShape(body, -1, rgbaColor=COLORS_RGBA[arena.wall_color])
 
 
-def wall_mesh(arena: ArenaSpec, segments: list[int]):
-    """Inner faces of the given wall segments: vertices, triangle indices (facing the
-    centre) and inward normals."""
+def wall_pieces(arena: ArenaSpec) -> list[tuple[str, int, float, float]]:
+    """The painted pieces of the wall's inner faces, ``(colour, segment, z0, z1)`` (m): a
+    segment's whole height where its two halves have one colour, else its lower and its
+    upper half apart (:meth:`ArenaSpec.segment_bands`)."""
+    h = arena.wall_height_m
+    out = []
+    for k, (lower, upper) in enumerate(arena.segment_bands()):
+        if lower == upper:
+            out.append((lower, k, 0.0, h))
+        else:
+            out += [(lower, k, 0.0, h / 2), (upper, k, h / 2, h)]
+    return out
+
+
+def wall_mesh(arena: ArenaSpec, pieces: list[tuple[int, float, float]]):
+    """Inner faces of the given pieces of wall, ``(segment, z0, z1)``: vertices, triangle
+    indices (facing the centre) and inward normals."""
     n = arena.segments
     rho = arena.radius_m / math.cos(math.pi / n)  # polygon corner radius for apothem radius_m
-    h = arena.wall_height_m
     verts, tris, normals = [], [], []
-    for k in segments:
+    for k, z0, z1 in pieces:
         a0, a1 = k * 2 * math.pi / n, (k + 1) * 2 * math.pi / n
         mid = (a0 + a1) / 2
         base = len(verts)
-        for a, z in ((a0, 0.0), (a1, 0.0), (a1, h), (a0, h)):
+        for a, z in ((a0, z0), (a1, z0), (a1, z1), (a0, z1)):
             verts.append((rho * math.cos(a), rho * math.sin(a), z))
             normals.append((-math.cos(mid), -math.sin(mid), 0.0))
         tris += [base, base + 2, base + 1, base, base + 3, base + 2]

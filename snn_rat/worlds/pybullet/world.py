@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -34,7 +33,7 @@ from ..odometry import Odometry
 from .sensors import Camera, Imu, Lidar
 from ..spec import ArenaSpec, RobotSpec, load_arena, load_robot
 
-RESET_OPTIONS = ("bumpers", "start", "cue_offset_deg", "cues_off_at_s")
+RESET_OPTIONS = ("bumpers", "start", "cue_offset_deg", "cues_off_at_s", "cues", "floor_color")
 
 
 def _check_reset_options(options: dict) -> tuple[bool | None, Pose | None, float | None]:
@@ -98,12 +97,17 @@ class World(InProcessWorld):
         (a :class:`Pose`) overrides the arena's start pose; ``cue_offset_deg`` rotates every
         coloured arc of the wall by that angle (counter-clockwise), as a cue card is turned
         between sessions; ``cues_off_at_s`` paints every coloured arc white (the wall's
-        colour) from that time of the phase on, the camera frame taken then included.
+        colour) from that time of the phase on, the camera frame taken then included;
+        ``cues`` (a list of colour names) paints the arcs of every other colour white for
+        the whole phase (``[]``: every arc); ``floor_color`` (a colour name) repaints the
+        floor (a context's).
         """
         options = dict(options or {})
         bumpers, start, off = _check_reset_options(options)
+        shown = self.arena.showing(options.get("cues"), float(options.get("cue_offset_deg", 0.0)),
+                                   options.get("floor_color"))
         self._restart_physics()
-        self._build_arena(bumpers, float(options.get("cue_offset_deg", 0.0)), off)
+        self._build_arena(bumpers, shown, off)
         self._place_robot(start)
         self._make_sensors(seed)
         self._settle()
@@ -125,13 +129,11 @@ class World(InProcessWorld):
         if self.gui:
             c.configureDebugVisualizer(pb.COV_ENABLE_RENDERING, 0)
 
-    def _build_arena(self, bumpers: bool | None, offset: float, off: float | None) -> None:
-        """The arena's bodies, its bumpers unless ``bumpers`` says otherwise, its arcs
-        turned by ``offset`` degrees, the cues hidden from ``off`` s on (at once if 0)."""
+    def _build_arena(self, bumpers: bool | None, arena: ArenaSpec, off: float | None) -> None:
+        """The bodies of ``arena`` (the arena as the phase shows it: :meth:`ArenaSpec.showing`),
+        its bumpers unless ``bumpers`` says otherwise, the cues hidden from ``off`` s on
+        (at once if 0)."""
         with_bumpers = self.arena.bumpers_enabled if bumpers is None else bumpers
-        arena = self.arena
-        if offset:
-            arena = replace(arena, arcs=tuple(replace(a, center_deg=a.center_deg + offset) for a in arena.arcs))
         self.bodies = build_arena(self.client, arena, with_bumpers)
         self._cues_off_at = off
         self._arena_now = arena
