@@ -22,6 +22,31 @@ from .coding import drive, ramp_rate
 
 
 @dataclass(frozen=True)
+class MapTransform:
+    """A coherent realignment of the spatial map (a context's, ``[contexts.NAME]``): the
+    grid inputs read ``p' = R(rotation_deg) p + shift_m`` for the pose ``p`` (m, arena
+    frame; ``rotation_deg`` counter-clockwise).  Every grid module turns and shifts
+    together, so the place fields the grid cells drive remap globally, as rats' do between
+    rooms (Fyhn et al. 2007, Nature 446:190: grid realignment with hippocampal remapping;
+    Bostock, Muller & Kubie 1991; Leutgeb et al. 2005).  It is given, not inferred from the
+    senses."""
+
+    rotation_deg: float = 0.0
+    shift_m: tuple[float, float] = (0.0, 0.0)
+
+    @property
+    def identity(self) -> bool:
+        return self.rotation_deg == 0 and tuple(self.shift_m) == (0.0, 0.0)
+
+    def apply(self, pose_xy) -> tuple[float, float]:
+        """``R p + shift`` of a point ``(x, y)`` (m)."""
+        a = math.radians(self.rotation_deg)
+        c, s = math.cos(a), math.sin(a)
+        x, y = float(pose_xy[0]), float(pose_xy[1])
+        return c * x - s * y + self.shift_m[0], s * x + c * y + self.shift_m[1]
+
+
+@dataclass(frozen=True)
 class Encoder:
     """Everything the encoders need, precomputed once from a circuit and its bindings."""
 
@@ -54,15 +79,16 @@ class Encoder:
                                           for k in ("tau_m_s", "v_rest", "v_threshold", "v_reset", "refractory_s")})
 
     def rates(self, pose_xy, vibration_peak: float, color_fractions: dict[str, float],
-              vibration_on: bool = True) -> np.ndarray:
+              vibration_on: bool = True, map_transform: MapTransform | None = None) -> np.ndarray:
         """Target rate (Hz) of every neuron, spec order; unbound neurons get 0.
-        ``pose_xy`` (m) is what the grid neurons read; ``color_fractions``: colour ->
+        ``pose_xy`` (m) is what the grid neurons read, through ``map_transform`` when
+        given (a context's realigned map); ``color_fractions``: colour ->
         fraction of the frame, and ``"<colour>/left"`` / ``"<colour>/right"`` -> that of
         the half frame, for hemifield inputs (:attr:`InputBinding.key`); ``vibration_on =
         False`` silences the vibration inputs (a test phase)."""
         r = np.zeros(self.n)
         if len(self.grid_idx):
-            r[self.grid_idx] = self._grid.rates(pose_xy)
+            r[self.grid_idx] = self._grid.rates(pose_xy if map_transform is None else map_transform.apply(pose_xy))
         if vibration_on:
             for k, b in self.vibration:
                 r[k] = ramp_rate(vibration_peak, b.threshold_m_s2, b.saturation_m_s2, b.rate_min_hz, b.rate_max_hz)

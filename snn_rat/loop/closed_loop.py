@@ -94,7 +94,7 @@ class ClosedLoop:
                   learning: bool = False, vibration_on: bool = True, progress=None,
                   stop=None, known_start=None, record_sensors: bool = False,
                   respond_to: tuple[str, ...] | None = None, unbound: tuple[int, ...] = (),
-                  live=None) -> PhaseData:
+                  live=None, map_transform=None) -> PhaseData:
         """Reset the world and the backend, then run ``duration_s`` of closed loop.
 
         ``known_start`` is the start pose the localiser is told (``None``: it must find
@@ -105,7 +105,9 @@ class ClosedLoop:
         the causes whose motion spikes start an avoidance (every cause when ``None``:
         :func:`snn_rat.control.behaviour.step`); ``unbound``: the neurons (spec indices)
         whose spikes the controller does not see in this phase, though they are recorded
-        and their synapses learn (a restrained, Pavlovian training).
+        and their synapses learn (a restrained, Pavlovian training); ``map_transform`` (a
+        :class:`~snn_rat.interface.encoder.MapTransform`, a context's) realigns the map the
+        grid inputs read the pose through (``None``: the pose as it is).
 
         ``stop`` (a callable, e.g. :class:`~snn_rat.core.signals.StopRequest`) is polled at
         every tick: when it returns true at tick ``k`` the phase ends there, holding ticks
@@ -122,6 +124,7 @@ class ClosedLoop:
         self._phase.stop = stop
         self._phase.respond_to = respond_to
         self._phase.unbound = np.asarray(unbound, dtype=np.int64)
+        self._phase.map_transform = map_transform
         self._phase.live = live
         if live is not None:
             live.phase_start(name, duration_s, self.names, self.plastic_labels,
@@ -262,7 +265,8 @@ class ClosedLoop:
         seen = dict(fractions)  # and each hemifield's, for inputs that read half the frame
         for c, b in percept.colors.items():
             seen[f"{c}/left"], seen[f"{c}/right"] = b.fraction_left, b.fraction_right
-        rates = self.encoder.rates((pose.x, pose.y), obs.imu.peak, seen, vibration_on=ps.vibration_on)
+        rates = self.encoder.rates((pose.x, pose.y), obs.imu.peak, seen, vibration_on=ps.vibration_on,
+                                   map_transform=ps.map_transform)
         self.backend.set_drives(self.encoder.drives(rates))
         c4 = clock()
         self._keep_tick(ps, k, obs, info, pose, localised, left, right, percept, plastic_w, state, rates)
@@ -359,6 +363,7 @@ class _PhaseState:
     respond_to: tuple[str, ...] | None = None
     unbound: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     live: object = None  # the live stream (snn_rat.export.live.LiveStream), if any
+    map_transform: object = None  # the context's realigned map the grid inputs read (MapTransform), if any
     stopped: bool = False
     n_counted: int = 0   # rows of ``counts`` filled
     sensors: SensorRecorder | None = None

@@ -43,6 +43,7 @@ def resolve_files(exp: ClosedLoopExperiment, overrides: tuple[str, ...] = ()) ->
                 raise ConfigError("experiment", f"phases.{name}.unbind[{i}]",
                                   f"{neuron!r} is not bound to an actuator in bindings {exp.bindings!r} "
                                   f"(bound: {', '.join(bindings.outputs)})")
+    check_cues(exp, files.arena)
     if bindings.decides_direction:
         check_no_host_rule(exp)
     if exp.behaviour.place_turn == "away_from_memory" and not place_grid_inputs(circuit, bindings):
@@ -51,6 +52,17 @@ def resolve_files(exp: ClosedLoopExperiment, overrides: tuple[str, ...] = ()) ->
                           f"{circuit.name!r} has no place neuron with grid inputs")
     check_memory(exp, files)
     return files
+
+
+def check_cues(exp: ClosedLoopExperiment, arena) -> None:
+    """Every colour a phase's ``cues`` lists is the colour of an arc of the arena."""
+    colors = tuple(dict.fromkeys(a.color for a in arena.arcs))
+    for name, p in exp.phases.items():
+        for i, color in enumerate(p.cues or ()):
+            if color not in colors:
+                raise ConfigError("experiment", f"phases.{name}.cues[{i}]",
+                                  f"{color!r} is the colour of no arc of arena {arena.name!r} "
+                                  f"(its arcs: {', '.join(colors) or 'none'})")
 
 
 def check_no_host_rule(exp: ClosedLoopExperiment) -> None:

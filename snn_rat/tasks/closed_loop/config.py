@@ -12,6 +12,7 @@ from ...perception.localisation import MODES as LOCALISATION_MODES
 from ...perception.localisation import LocaliserSpec
 from ...results.schema import Stream
 from ...worlds import DEFAULT_WORLD, WORLDS
+from ...worlds.arena import COLORS_RGBA
 
 
 KINDS = ("closed_loop", "associative_learning")
@@ -40,7 +41,12 @@ class PhaseSpec:
     lesion: tuple[str, ...] = ()  # "PRE->POST" (neuron or population names): those plastic synapses start at their initial weights
     respond_to: tuple[str, ...] | None = None  # the causes whose motion spikes start an avoidance; every cause when unset
     unbind: tuple[str, ...] = ()  # motor neurons the robot does not act on in this phase: they spike and learn, unheeded
-    HASH_NEUTRAL = {"unbind": ()}  # added after runs were hashed: left out of the hash at its default
+    # the colours of the arcs shown in this phase: arcs of any other colour are painted the
+    # wall's colour for the whole phase ([] : every arc); unset: every arc as the arena has it
+    cues: tuple[str, ...] | None = None
+    context: str | None = None  # a key of the experiment's [contexts]: the room of this phase; unset: the arena as it is
+    # added after runs were hashed: left out of the hash at their defaults
+    HASH_NEUTRAL = {"unbind": (), "cues": None, "context": None}
 
     @property
     def scored_from_s(self) -> float:
@@ -62,11 +68,42 @@ class PhaseSpec:
             check_causes(check, "respond_to", self.respond_to)
         check.that(len(set(self.unbind)) == len(self.unbind), "unbind",
                    f"names a neuron twice (got {list(self.unbind)})")
+        if self.cues is not None:
+            check.that(len(set(self.cues)) == len(self.cues), "cues", f"names a colour twice (got {list(self.cues)})")
         check.that(self.start in STARTS, "start", f"must be one of {STARTS} (got {self.start!r})")
         check.that(self.weight_bits == 0 or MIN_BITS <= self.weight_bits <= MAX_BITS, "weight_bits",
                    f"must be 0 (float) or {MIN_BITS}-{MAX_BITS} (got {self.weight_bits})")
         check.that(self.weight in ("initial", "learned"), "weight",
                    f"must be 'initial' or 'learned' (got {self.weight!r})")
+
+
+@dataclass(frozen=True)
+class ContextSpec:
+    """A context (``[contexts.NAME]``): the room a phase puts the robot in, named by
+    ``phases.NAME.context``.  ``floor_color``: the floor's colour in it (a colour name of
+    :data:`snn_rat.worlds.arena.COLORS_RGBA`; unset: the arena's), which the camera sees.
+    ``map_rotation_deg`` (deg, counter-clockwise) and ``map_shift_m`` (m, ``[x, y]``): the
+    realignment of the spatial map, every grid module together, so that the grid inputs
+    read the pose ``p' = R(map_rotation_deg) p + map_shift_m`` and the place fields they
+    drive remap as a rat's do between rooms.  The transform is given by the context (it
+    stands for the rat recognising the room); nothing computes it from the camera."""
+
+    floor_color: str | None = None
+    map_rotation_deg: float = 0.0
+    map_shift_m: tuple[float, float] = (0.0, 0.0)
+
+    def validate(self, check) -> None:
+        if self.floor_color is not None:
+            check.that(self.floor_color in COLORS_RGBA, "floor_color",
+                       f"must be one of {', '.join(sorted(COLORS_RGBA))} (got {self.floor_color!r})")
+
+    def map_transform(self):
+        """The context's :class:`~snn_rat.interface.encoder.MapTransform`, ``None`` for the
+        identity (the grid inputs then read the pose as it is)."""
+        from ...interface.encoder import MapTransform
+
+        t = MapTransform(self.map_rotation_deg, self.map_shift_m)
+        return None if t.identity else t
 
 
 def _default_phases() -> dict[str, PhaseSpec]:
@@ -100,6 +137,8 @@ class ClosedLoopExperiment:
     localisation: str = "landmarks"    # what the grid neurons read: the landmark-corrected estimate, or "odometry"
     localiser: LocaliserSpec = field(default_factory=LocaliserSpec)
     record_sensors: bool = True        # keep every LiDAR scan, camera frame (JPEG) and IMU sample
+    contexts: dict[str, ContextSpec] = field(default_factory=dict)  # the rooms phases may name (phases.NAME.context)
+    HASH_NEUTRAL = {"contexts": {}}  # added after runs were hashed: left out of the hash at its default
 
     def validate(self, check) -> None:
         check.that(self.kind in KINDS, "kind", f"must be one of {KINDS} for this experiment")
@@ -123,6 +162,9 @@ class ClosedLoopExperiment:
             check.that(not (p.weight == "learned" and not learned), f"phases.{name}.weight",
                        "is 'learned' but no earlier phase has plasticity = true")
             learned = learned or p.plasticity
+            check.that(p.context is None or p.context in self.contexts, f"phases.{name}.context",
+                       f"names context {p.context!r}, which [contexts] does not define "
+                       f"(defined: {', '.join(sorted(self.contexts)) or 'none'})")
         for i, item in enumerate(self.set):
             head = item.split("=", 1)[0].split(".")[0]
             check.that(head in FILES and "=" in item, f"set[{i}]",

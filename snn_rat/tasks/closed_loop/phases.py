@@ -15,7 +15,7 @@ from ...results.schema import SENSOR_STREAMS, streams_for
 from ...loop.assemble import Files
 
 from .assemble import lesioned, make_loop
-from .config import BLUE_ZONE_STREAM, START_MARGIN_M, ZONE_STREAM, ClosedLoopExperiment, PhaseSpec
+from .config import BLUE_ZONE_STREAM, START_MARGIN_M, ZONE_STREAM, ClosedLoopExperiment, ContextSpec, PhaseSpec
 from .metrics import summarize
 
 
@@ -38,20 +38,33 @@ def phase_weights(phase: PhaseSpec, circuit, learned: np.ndarray | None) -> np.n
     return weights
 
 
-def run_phase(loop, files: Files, name: str, phase: PhaseSpec, seed: int, learned: np.ndarray | None = None,
-              progress=None, stop=None, record_sensors: bool = False, live=None):
-    """Run one phase on ``loop`` and add the task's zone stream; returns its
-    :class:`~snn_rat.results.schema.PhaseData`.  ``loop.Interrupted`` and
-    ``loop.PhaseFailed`` carry the partial record, with the zone stream added.  ``live``:
-    the run's live stream, if any (:meth:`snn_rat.loop.ClosedLoop.run_phase`)."""
-    from ...loop import Interrupted, PhaseFailed
-
-    streams = phase.streams or name  # phases sharing a stream name meet the same noise
+def world_options(phase: PhaseSpec, context: ContextSpec | None = None) -> dict:
+    """The world's reset options for a phase (the worlds' ``RESET_OPTIONS``, less the
+    start): its bumpers, its cue rotation and blackout, the colours of the arcs it shows
+    (``cues``) and its context's floor."""
     options: dict = {"bumpers": phase.bumpers}
     if phase.cue_offset_deg:
         options["cue_offset_deg"] = phase.cue_offset_deg
     if phase.cue_off_after_s is not None:
         options["cues_off_at_s"] = phase.cue_off_after_s
+    if phase.cues is not None:
+        options["cues"] = list(phase.cues)
+    if context is not None and context.floor_color is not None:
+        options["floor_color"] = context.floor_color
+    return options
+
+
+def run_phase(loop, files: Files, name: str, phase: PhaseSpec, seed: int, learned: np.ndarray | None = None,
+              progress=None, stop=None, record_sensors: bool = False, live=None, context: ContextSpec | None = None):
+    """Run one phase on ``loop`` and add the task's zone stream; returns its
+    :class:`~snn_rat.results.schema.PhaseData`.  ``loop.Interrupted`` and
+    ``loop.PhaseFailed`` carry the partial record, with the zone stream added.  ``live``:
+    the run's live stream, if any (:meth:`snn_rat.loop.ClosedLoop.run_phase`);
+    ``context``: the phase's context (``[contexts.NAME]``), its floor and its map."""
+    from ...loop import Interrupted, PhaseFailed
+
+    streams = phase.streams or name  # phases sharing a stream name meet the same noise
+    options = world_options(phase, context)
     if phase.start == "random":
         options["start"] = random_start(files.arena, seeding.rng(seed, f"start/{streams}"))
         known = None
@@ -64,7 +77,8 @@ def run_phase(loop, files: Files, name: str, phase: PhaseSpec, seed: int, learne
                              learning=phase.plasticity, vibration_on=phase.vibration, progress=progress,
                              stop=stop, known_start=known, record_sensors=record_sensors,
                              respond_to=phase.respond_to, live=live,
-                             unbound=tuple(files.circuit.index(n) for n in phase.unbind))
+                             unbound=tuple(files.circuit.index(n) for n in phase.unbind),
+                             map_transform=None if context is None else context.map_transform())
     except (Interrupted, PhaseFailed) as cut:
         _add_zone(cut.record, files.arena)
         raise
@@ -132,7 +146,8 @@ def run(exp: ClosedLoopExperiment, seed: int, run_dir, progress=None, overrides:
             if stop is not None and stop():
                 raise Interrupted(None, signum=getattr(stop, "signum", None), before=name)
             try:
-                rec = run_phase(loop, f, name, phase, seed, learned, progress, stop, exp.record_sensors, live)
+                rec = run_phase(loop, f, name, phase, seed, learned, progress, stop, exp.record_sensors, live,
+                                context=exp.contexts[phase.context] if phase.context is not None else None)
             except Interrupted as cut:
                 if not cut.hard:
                     _save(run_dir, cut.record, records, events, f, exp)
