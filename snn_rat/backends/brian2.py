@@ -64,6 +64,23 @@ w = w + learning * plastic * (clip(w + eta * (x - y * w), w_min, w_max) - w)
 y += 1
 """
 ON_PRE_TRACE = "x += 1"
+# the error-driven rule (snn_rat.model.error_rule), in a circuit that has one: each such
+# synapse keeps the trace r of its teacher's spikes, decayed lazily from its last spike
+# (tr), and updates its weight at each pre spike after the jump it delivers
+ERROR_VARIABLES = """
+err : 1 (constant)
+gain : 1 (constant)
+r : 1
+tr : second
+taur : second (constant)
+"""
+ERROR_ON_PRE = """
+w = w + learning * err * (clip(w + eta * (gain * r * exp(-(t - tr) / taur) - y), w_min, w_max) - w)
+"""
+TEACHER_ON_PRE = """
+r_post = r_post * exp(-(t - tr_post) / taur_post) + 1
+tr_post = t
+"""
 
 
 @contextmanager
@@ -178,8 +195,11 @@ class Brian2Backend:
         self.G.v_reset = np.array([p.v_reset for p in lif])
         self.G.v = self.G.v_rest
 
-        self.S = b2.Synapses(self.G, self.G, SYNAPSE_MODEL, on_pre=f"v_post += w\n{ON_PRE_TRACE}",
-                             on_post=OJA_ON_POST, dt=dt, name="synapses")
+        errors = [p.rule == "error" for p in spec.plastic]
+        model, on_pre = SYNAPSE_MODEL, f"v_post += w\n{ON_PRE_TRACE}"
+        if any(errors):   # the Oja-only circuits keep the code they always had
+            model, on_pre = model + ERROR_VARIABLES, on_pre + ERROR_ON_PRE
+        self.S = b2.Synapses(self.G, self.G, model, on_pre=on_pre, on_post=OJA_ON_POST, dt=dt, name="synapses")
         pre = np.array([self.index[s.pre] for s in spec.synapses], dtype=int)
         post = np.array([self.index[s.post] for s in spec.synapses], dtype=int)
         self.S.connect(i=pre, j=post)
@@ -192,24 +212,46 @@ class Brian2Backend:
         self.S.taux = 1 * b2.second
         self.S.tauy = 1 * b2.second
         self.plastic = spec.plastic_indices()
-        for p, i in zip(spec.plastic, self.plastic):
-            k = int(self.syn_index[i])
-            self.S.plastic[k] = 1
-            self.S.eta[k] = p.eta
-            self.S.w_min[k] = p.w_min
-            self.S.w_max[k] = p.w_max
-            self.S.taux[k] = p.tau_pre_s * b2.second
-            self.S.tauy[k] = p.tau_post_s * b2.second
+        teachers = self._set_rules(spec, dt, any(errors))
         self._plastic_k = self.syn_index[self.plastic] if self.plastic else np.zeros(0, dtype=int)
         self.spikes = b2.SpikeMonitor(self.G, name="spikes")
         self._tick: Callable[[float], None] | None = None
         self.op = b2.NetworkOperation(self._on_tick, dt=tick_period_s * b2.second, when="start", name="tick")
-        self.net = b2.Network(self.G, self.S, self.spikes, self.op)
+        self.net = b2.Network(self.G, self.S, *teachers, self.spikes, self.op)
         # raw views: writes to these arrays reach the simulation without unit checks
         self._I = self.G.variables["I"].get_value()
         self._nspk = self.G.variables["nspk"].get_value()
         self._w = self.S.variables["w"].get_value()
         self.reset(weights=None, learning=False)
+
+    def _set_rules(self, spec: CircuitSpec, dt, errors: bool) -> list:
+        """Each plastic synapse's rule and constants; for error-rule synapses, the
+        ``Synapses`` object that carries their teachers' spikes to their traces (returned
+        in a list, empty when there is none)."""
+        if errors:
+            self.S.taur = 1 * b2.second   # a finite decay for every synapse (only the error rule's use it)
+        teach: list[tuple[int, int]] = []   # (teacher neuron, synapse) of each error-rule synapse
+        for p, i in zip(spec.plastic, self.plastic):
+            k = int(self.syn_index[i])
+            if p.rule == "error":
+                self.S.err[k] = 1
+                self.S.gain[k] = p.gain
+                self.S.taur[k] = p.tau_teacher_s * b2.second
+                teach.append((self.index[p.teacher], k))
+            else:
+                self.S.plastic[k] = 1
+            self.S.eta[k] = p.eta
+            self.S.w_min[k] = p.w_min
+            self.S.w_max[k] = p.w_max
+            self.S.taux[k] = p.tau_pre_s * b2.second
+            self.S.tauy[k] = p.tau_post_s * b2.second
+        if not teach:
+            return []
+        # the teacher's spike reaches its synapses' traces before their pre spikes of the same step
+        self.T = b2.Synapses(self.G, self.S, on_pre=TEACHER_ON_PRE, dt=dt, name="teachers")
+        self.T.connect(i=np.array([a for a, _ in teach]), j=np.array([k for _, k in teach]))
+        self.T.pre.order = -2
+        return [self.T]
 
     def _on_tick(self) -> None:
         if self._tick is not None:
@@ -225,6 +267,8 @@ class Brian2Backend:
         self._nspk[:] = 0.0
         self.S.x = 0
         self.S.y = 0
+        if "r" in self.S.variables:
+            self.S.r = 0
         w = np.array([s.weight for s in self.spec.synapses]) if weights is None else np.asarray(weights, float)
         self._w[self.syn_index] = w
         self.S.learning = 1.0 if learning else 0.0

@@ -242,7 +242,9 @@ def metadata(spec: CircuitSpec, weights: np.ndarray, *, inputs: str, dt_s: float
 
 
 def _rule(p, dt_s: float) -> dict:
-    """One plastic synapse's Oja rule, in the forms a chip toolchain reads."""
+    """One plastic synapse's learning rule, in the forms a chip toolchain reads."""
+    if p.rule == "error":
+        return _error_rule(p, dt_s)
     return {
         "rule": "oja", "pre": p.pre, "post": p.post, "node": f"{p.pre}_to_{p.post}",
         "eta": p.eta, "tau_pre_s": p.tau_pre_s, "tau_post_s": p.tau_post_s,
@@ -256,6 +258,23 @@ def _rule(p, dt_s: float) -> dict:
         "lava_loihi2": f"Loihi2FLearningRule(dw='{_eta_str(p.eta)}*y0*x1 - {_eta_str(p.eta)}*y0*y1*w', "
                        f"x1_impulse=1, x1_tau={p.tau_pre_s / dt_s:g}, y1_impulse=1, "
                        f"y1_tau={p.tau_post_s / dt_s:g}, t_epoch=1)  # taus in steps of dt_s",
+        "weights_exported": "frozen: the snapshot the graph was made from",
+    }
+
+
+def _error_rule(p, dt_s: float) -> dict:
+    """One plastic synapse's error-driven rule (:mod:`snn_rat.model.error_rule`)."""
+    return {
+        "rule": "error", "pre": p.pre, "post": p.post, "node": f"{p.pre}_to_{p.post}",
+        "teacher": p.teacher, "eta": p.eta, "gain": p.gain, "tau_teacher_s": p.tau_teacher_s,
+        "tau_post_s": p.tau_post_s, "w_min": p.w_min, "w_max": p.w_max,
+        "rate_form": "dw/dt = eta * nu_pre * (gain * tau_teacher * nu_teacher - tau_post * nu_post)",
+        "spike_form": "r += 1 per teacher spike, y += 1 per post spike (traces decaying with tau_teacher_s, "
+                      "tau_post_s); at each pre spike, after the teacher's spikes of the step and before "
+                      "the post's: w += eta*(gain*r - y)",
+        "sum_of_products": "dw = eta*gain*x0*r - eta*x0*y1",
+        "sum_of_products_terms": "x0: pre spike in this step; r: third-factor trace of the teacher's spikes "
+                                 "(tau_teacher_s); y1: post trace (tau_post_s)",
         "weights_exported": "frozen: the snapshot the graph was made from",
     }
 

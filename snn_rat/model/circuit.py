@@ -12,8 +12,9 @@ measured in units of the firing threshold's distance from rest::
 ``I`` is the sensor drive (dimensionless, the voltage it would hold ``v`` at), written by
 the tick.  A synapse ``pre -> post`` of weight ``w`` makes ``v_post += w`` when ``pre``
 spikes (a current pulse shorter than ``dt``: the "delta" synapse most neuromorphic chips
-implement), after ``delay_s``.  Each plastic synapse follows Oja's rule (see
-:mod:`snn_rat.model.oja`).
+implement), after ``delay_s``.  Each plastic synapse follows its ``rule``: Oja's
+(``"oja"``, the default and the paper's: :mod:`snn_rat.model.oja`) or the error-driven
+three-factor rule (``"error"``, a spiking Rescorla-Wagner: :mod:`snn_rat.model.error_rule`).
 """
 
 from __future__ import annotations
@@ -95,12 +96,25 @@ class SynapseSpec:
         check.non_negative(self, "delay_s")
 
 
+RULES = ("oja", "error")
+
+
 @dataclass(frozen=True)
 class OjaSpec:
-    """Oja's rule on ``pre -> post`` in its spike form (:mod:`snn_rat.model.oja`).
+    """One plastic synapse ``pre -> post`` and its learning rule, in spike form.
 
-    ``eta`` is the increment per post spike per unit trace, ``tau_pre_s``/``tau_post_s``
-    the trace time constants (s); the weight is kept within ``[w_min, w_max]``."""
+    ``rule = "oja"`` (:mod:`snn_rat.model.oja`): at each post spike
+    ``w += eta (x - y w)``, ``x``/``y`` the pre/post traces (time constants
+    ``tau_pre_s``/``tau_post_s``, s).
+
+    ``rule = "error"`` (:mod:`snn_rat.model.error_rule`): at each pre spike
+    ``w += eta (gain r - y)``, ``r`` the trace of the ``teacher`` neuron's spikes (time
+    constant ``tau_teacher_s``, s: the third factor, e.g. the bump's vibration) and ``y``
+    the post trace; the post neuron's own response is the prediction, so the weight stops
+    growing when it predicts the teacher and falls when the teacher stays away
+    (``tau_pre_s`` is not used).
+
+    Either way the weight is kept within ``[w_min, w_max]``."""
 
     pre: str
     post: str
@@ -110,11 +124,27 @@ class OjaSpec:
     tau_post_s: float = 0.5
     w_min: float = 0.0
     w_max: float = 2.0
+    teacher: str | None = None     # "error" only: the neuron whose spikes are the teaching signal
+    gain: float = 1.0              # "error" only: the target, gain x the teacher's trace
+    tau_teacher_s: float = 0.5     # "error" only: the teacher trace's time constant (s)
+    # keys added after runs were hashed: left out of the hash at their defaults
+    HASH_NEUTRAL = {"teacher": None, "gain": 1.0, "tau_teacher_s": 0.5}
 
     def validate(self, check) -> None:
-        check.that(self.rule == "oja", "rule", f"must be 'oja' (got {self.rule!r})")
-        check.positive(self, "eta", "tau_pre_s", "tau_post_s")
+        check.that(self.rule in RULES, "rule", f"must be one of {RULES} (got {self.rule!r})")
+        check.positive(self, "eta", "tau_pre_s", "tau_post_s", "tau_teacher_s")
         check.that(self.w_max > self.w_min, "w_max", f"must be above w_min ({self.w_min})")
+        if self.rule == "error":
+            check.that(self.teacher is not None, "teacher",
+                       "must name the neuron whose spikes teach an 'error' rule (e.g. \"vibration\")")
+            check.positive(self, "gain")
+        else:
+            check.that(self.teacher is None and self.gain == 1.0 and self.tau_teacher_s == 0.5, "teacher",
+                       f"teacher, gain and tau_teacher_s belong to rule = 'error' (this synapse's rule is "
+                       f"{self.rule!r})")
+
+
+PlasticSpec = OjaSpec  # the name that says what it is: a plastic synapse of either rule
 
 
 @dataclass(frozen=True)
@@ -158,6 +188,11 @@ class CircuitSpec:
                        f"names {p.pre} -> {p.post}, which is not in [[synapses]]")
             check.that((p.pre, p.post) not in learned, f"plastic[{i}]", f"duplicates {p.pre} -> {p.post}")
             learned.add((p.pre, p.post))
+            if p.teacher is not None:
+                check.that(p.teacher in seen, f"plastic[{i}].teacher",
+                           f"names no neuron ({p.teacher!r}; neurons: {', '.join(names)})")
+                check.that(p.teacher not in (p.pre, p.post), f"plastic[{i}].teacher",
+                           f"must be a third neuron, not the synapse's own pre or post ({p.teacher!r})")
 
     # ---------------------------------------------------------------- queries
 

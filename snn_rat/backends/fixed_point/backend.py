@@ -74,9 +74,10 @@ class FixedPointBackend:
         self._trace_max = (1 << tb) - 1
         self._impulse = max(1, int(self._trace_max // f.trace_max_spikes))
         self._trace_a = []
-        for p in c.plastic:
+        for p in c.plastic:   # the first trace: the pre's (Oja) or the teacher's (error rule)
             pre, post = c.names[c.pre[p["k"]]], c.names[c.post[p["k"]]]
-            ax = one - decay_steps(p["tau_pre_s"], dt, self.D, f"pre trace of {pre}->{post}")
+            first = ("tau_pre_s", "pre") if p["rule"] == "oja" else ("tau_teacher_s", "teacher")
+            ax = one - decay_steps(p[first[0]], dt, self.D, f"{first[1]} trace of {pre}->{post}")
             ay = one - decay_steps(p["tau_post_s"], dt, self.D, f"post trace of {pre}->{post}")
             self._trace_a.append((ax, ay))
         self.t_step = 0
@@ -172,9 +173,11 @@ class FixedPointBackend:
             j = int(c.post[k])
             lo, hi = self._mantissa_range(c.group[k])
             step = 2.0 ** self._e[k] / self._scale[k]   # one mantissa step in w
-            a_m, a_s = coefficient(self._beta[j] * p["eta"] * self.S / (2.0 ** self._e[k] * self._impulse),
+            # Oja: dm = A X - B Y m at a post spike; error rule: dm = A R - B Y at a pre spike
+            unit = self._beta[j] * p["eta"] * self.S / (2.0 ** self._e[k] * self._impulse)  # dw = eta -> dm
+            a_m, a_s = coefficient(unit * p.get("gain", 1.0), self.fmt.coefficient_bits)
+            b_m, b_s = coefficient(p["eta"] / self._impulse if p["rule"] == "oja" else unit,
                                    self.fmt.coefficient_bits)
-            b_m, b_s = coefficient(p["eta"] / self._impulse, self.fmt.coefficient_bits)
             shift = max(0, -a_s, -b_s)
             if shift > 62:
                 raise ValueError(f"plastic synapse {k}: the learning rule's coefficients need a {shift}-bit "
@@ -182,7 +185,8 @@ class FixedPointBackend:
             self._coef.append({"a": a_m << (a_s + shift), "b": b_m << (b_s + shift), "shift": shift,
                                "lo": max(lo, math.ceil(p["w_min"] / step - 1e-9)),
                                "hi": min(hi, math.floor(p["w_max"] / step + 1e-9)),
-                               "pre": int(c.pre[k]), "post": j, "k": k})
+                               "pre": int(c.pre[k]), "post": j, "k": k, "error": p["rule"] == "error",
+                               "teacher": p.get("teacher", -1)})
             self._m[k] = min(max(self._m[k], self._coef[-1]["lo"]), self._coef[-1]["hi"])
             self._w_int[k] = self._m[k] << self._e[k]
 
@@ -318,7 +322,8 @@ class FixedPointBackend:
 
     def _learn(self, fired, rand, half) -> None:
         """One step of the learning engine: trace decay, impulses, the Oja update at post
-        spikes (before the post trace's own impulse)."""
+        spikes (before the post trace's own impulse), the error rule's at pre spikes (after
+        the teacher's impulse, before the post's)."""
         D = self.D
         X, Y = self._X, self._Y
         tmax, imp = self._trace_max, self._impulse
@@ -327,7 +332,9 @@ class FixedPointBackend:
             rx, ry = (half, half) if rand is None else (rand[2 * q], rand[2 * q + 1])
             X[q] = (X[q] * ax + rx) >> D
             Y[q] = (Y[q] * ay + ry) >> D
-            if fired is not None:
+            if fired is not None and co["error"]:
+                self._learn_error(q, co, fired)
+            elif fired is not None:
                 if co["pre"] in fired:
                     X[q] = min(X[q] + imp, tmax)
                 if co["post"] in fired:
@@ -339,3 +346,19 @@ class FixedPointBackend:
                         self._m[k] = m
                         self._w_int[k] = m << self._e[k]
                     Y[q] = min(Y[q] + imp, tmax)
+
+    def _learn_error(self, q: int, co: dict, fired) -> None:
+        """The error rule's step for plastic synapse ``q`` (its first trace the teacher's)."""
+        X, Y = self._X, self._Y
+        tmax, imp = self._trace_max, self._impulse
+        if co["teacher"] in fired:
+            X[q] = min(X[q] + imp, tmax)
+        if co["pre"] in fired:
+            k = co["k"]
+            dm = shift_round(co["a"] * X[q] - co["b"] * Y[q], co["shift"], self.fmt.rounding, self._rng)
+            if dm:
+                m = min(max(self._m[k] + dm, co["lo"]), co["hi"])
+                self._m[k] = m
+                self._w_int[k] = m << self._e[k]
+        if co["post"] in fired:
+            Y[q] = min(Y[q] + imp, tmax)

@@ -29,7 +29,27 @@ class NirCircuit:
     post: np.ndarray
     group: tuple[str, ...]
     weights: np.ndarray
-    plastic: tuple[dict, ...]      # each: synapse index k, eta, tau_pre_s, tau_post_s, w_min, w_max
+    plastic: tuple[dict, ...]      # each: synapse index k, rule, eta, tau_pre_s, tau_post_s, w_min, w_max;
+                                   # an "error" rule also teacher (neuron index), gain, tau_teacher_s
+
+
+def _plastic_entry(k: int, rule: dict, names: tuple[str, ...]) -> dict:
+    """One plastic synapse's rule as the backend reads it (Oja's when the entry names none)."""
+    kind = rule.get("rule", "oja")
+    entry = {"k": k, "rule": kind, "eta": float(rule["eta"]), "tau_post_s": float(rule["tau_post_s"]),
+             "w_min": float(rule["w_min"]), "w_max": float(rule["w_max"])}
+    if kind == "oja":
+        entry["tau_pre_s"] = float(rule["tau_pre_s"])
+    elif kind == "error":
+        if rule.get("teacher") not in names:
+            raise ValueError(f"NIR graph: the error rule of {rule['pre']}->{rule['post']} names teacher "
+                             f"{rule.get('teacher')!r}, which is no neuron of the graph")
+        entry.update(teacher=names.index(rule["teacher"]), gain=float(rule["gain"]),
+                     tau_teacher_s=float(rule["tau_teacher_s"]))
+    else:
+        raise ValueError(f"NIR graph: plastic synapse {rule['pre']}->{rule['post']} has rule {kind!r}; the "
+                         f"fixed_point backend runs 'oja' and 'error'")
+    return entry
 
 
 def read_graph(graph):
@@ -89,9 +109,7 @@ def parse_nir(graph) -> NirCircuit:
         group.append(node_name)
         weights.append(float(np.asarray(node.weight)[row, col]) * arr["r"][j] / arr["tau"][j])
         if rule:
-            plastic.append({"k": k, "eta": float(rule["eta"]), "tau_pre_s": float(rule["tau_pre_s"]),
-                            "tau_post_s": float(rule["tau_post_s"]), "w_min": float(rule["w_min"]),
-                            "w_max": float(rule["w_max"])})
+            plastic.append(_plastic_entry(k, rule, names))
     pairs = list(zip(pre, post))
     if len(set(pairs)) != len(pairs):
         raise ValueError("NIR graph: two synapses join the same pair of neurons; their weights cannot be told apart")

@@ -104,6 +104,11 @@ def map_circuit(nir_circuit, inputs: str = "spikes", max_vth: int = (1 << VTH_BI
         raise ValueError(f"inputs must be 'spikes' or 'lif' (got {inputs!r})")
     c = nir_circuit
     plastic = {p["k"]: p for p in c.plastic}
+    for p in plastic.values():
+        if p["rule"] != "oja":
+            raise ValueError(f"the loihi2 preset maps Oja's rule only; plastic synapse "
+                             f"{c.names[c.pre[p['k']]]}->{c.names[c.post[p['k']]]} has rule {p['rule']!r} "
+                             f"(its Loihi 2 form, a third-factor trace, is in docs/PORTING.md)")
     sources, groups = _group_neurons(c, plastic, inputs)
     _check_lif_groups(c, groups)
     conns = _connections(c, plastic, sources, groups)

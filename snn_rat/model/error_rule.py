@@ -1,0 +1,92 @@
+"""The error-driven rule: a local three-factor rule, a spiking form of Rescorla-Wagner.
+
+Rescorla & Wagner (1972): on each trial every present cue's associative strength moves by
+``dV_i = alpha_i beta (lambda - sum_j V_j)``: by the error between what the trial brings
+(``lambda``, the unconditioned stimulus) and what the cues present predict together.  So
+learning stops when the US is predicted (blocking), and a cue shown without the US loses
+strength (extinction).  Oja's rule (:mod:`snn_rat.model.oja`) has no such error term.
+
+Spike form (what Brian2, the ``fixed_point`` backend and a chip's learning engine run).
+Three traces, each a low-pass filter of one neuron's spikes: the post neuron's
+``dy/dt = -y / tau_post`` (``y += 1`` per post spike) and the teacher's
+``dr/dt = -r / tau_teacher`` (``r += 1`` per spike of the ``teacher`` neuron: the third
+factor, e.g. the bump's vibration).  At each pre spike::
+
+    w <- clip(w + eta (gain r - y), w_min, w_max)
+
+The post neuron's own response ``y`` is the prediction (what the cues make it do), the
+teacher's trace ``gain r`` the target.  Within one time step the teacher's spike counts
+first, then the pre spike's update, then the post spike's trace increment.
+
+Averaged over Poisson spikes at rates ``nu_pre``, ``nu_teacher``, ``nu_post``
+(``<r> = tau_teacher nu_teacher``, ``<y> = tau_post nu_post``, updates at ``nu_pre``)::
+
+    dw/dt = eta nu_pre (gain tau_teacher nu_teacher - tau_post nu_post)
+
+which is Rescorla-Wagner in rates: the cue's rate ``nu_pre`` gates learning (a cue
+absent learns nothing), and the weight stops where the post neuron's rate during the cue
+is ``nu_post* = gain (tau_teacher / tau_post) nu_teacher``: the teacher's rate, with
+``gain = 1`` and equal time constants.  Several cues onto one post neuron share one
+prediction ``y``, so a cue already predicting the US leaves a new one nothing to learn.
+Weights at ``w_min = 0`` cannot go negative: no conditioned inhibition, so a cue that
+predicts the US's absence is not learned.  On a chip's learning engine the rule is a sum
+of products over the pre spike ``x0``, a post trace ``y1`` and a third-factor trace
+(``docs/PORTING.md``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def error_rate(w0: float, pre_hz, teacher_hz, post_hz, dt_s: float, eta: float, tau_teacher_s: float,
+               tau_post_s: float, gain: float = 1.0, w_min: float = -math.inf,
+               w_max: float = math.inf) -> np.ndarray:
+    """Integrate the averaged rule over rate profiles sampled every ``dt_s`` (Hz arrays),
+    the post rate given (open loop): ``w[k+1] = clip(w[k] + dt eta nu_pre (gain tau_r nu_r
+    - tau_y nu_post))``."""
+    pre, teach, post = (np.asarray(a, dtype=float) for a in (pre_hz, teacher_hz, post_hz))
+    w = np.empty(len(pre) + 1)
+    w[0] = w0
+    for k in range(len(pre)):
+        dw = eta * pre[k] * (gain * tau_teacher_s * teach[k] - tau_post_s * post[k]) * dt_s
+        w[k + 1] = min(max(w[k] + dw, w_min), w_max)
+    return w
+
+
+def error_spikes(w0: float, pre_times, teacher_times, post_times, eta: float, tau_teacher_s: float,
+                 tau_post_s: float, gain: float = 1.0, w_min: float = -math.inf,
+                 w_max: float = math.inf) -> tuple[np.ndarray, np.ndarray]:
+    """The spike form, event by event, in numpy: the reference for the backends.
+
+    Returns the times of the pre spikes and the weight after each.  Events at the same
+    time: the teacher's spike first, then the pre spike's update, then the post spike's
+    trace increment (the order the backends keep within a time step)."""
+    order = {"teacher": 0, "pre": 1, "post": 2}
+    events = sorted([(float(t), order["teacher"]) for t in teacher_times]
+                    + [(float(t), order["pre"]) for t in pre_times]
+                    + [(float(t), order["post"]) for t in post_times])
+    r = y = 0.0
+    t_last = 0.0
+    w = w0
+    out_t, out_w = [], []
+    for t, kind in events:
+        r *= math.exp(-(t - t_last) / tau_teacher_s)
+        y *= math.exp(-(t - t_last) / tau_post_s)
+        t_last = t
+        if kind == 0:
+            r += 1.0
+        elif kind == 1:
+            w = min(max(w + eta * (gain * r - y), w_min), w_max)
+            out_t.append(t)
+            out_w.append(w)
+        else:
+            y += 1.0
+    return np.array(out_t), np.array(out_w)
+
+
+def equilibrium_post_hz(teacher_hz: float, tau_teacher_s: float, tau_post_s: float, gain: float = 1.0) -> float:
+    """The post rate at which the averaged rule stops: ``gain tau_teacher nu_teacher / tau_post``."""
+    return gain * tau_teacher_s * teacher_hz / tau_post_s
