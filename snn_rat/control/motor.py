@@ -9,7 +9,9 @@ percept, not the pose.
 - An avoidance starts when the motor neurons together fire at least ``trigger_spikes``
   in a tick while the robot explores (:mod:`snn_rat.control.behaviour`).
 - Its direction: towards the side whose turn neurons fired more in that tick
-  (``turn_left`` counter-clockwise); a tie turns a random side (the controller's stream).
+  (``turn_left`` counter-clockwise); a tie turns a random side (the controller's stream),
+  and so does every avoidance of a circuit bound to ``escape`` alone (it says when, not
+  which way).
 - Its angle: drawn from ``turn_deg``; it backs up first for ``backup_s`` when an
   ``escape`` neuron fired in the tick.
 

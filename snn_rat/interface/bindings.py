@@ -122,15 +122,20 @@ class Bindings:
     def validate(self, check) -> None:
         n = sum(1 for o in self.outputs.values() if o.actuator == "avoidance")
         motor = sum(1 for o in self.outputs.values() if o.actuator in MOTOR_ACTUATORS)
-        turns = {o.actuator for o in self.outputs.values()} & {"turn_left", "turn_right"}
-        check.that((n == 1 and not motor) or (n == 0 and turns == {"turn_left", "turn_right"}), "outputs",
-                   f"must bind exactly one neuron to the 'avoidance' actuator, or, for a circuit that decides its "
-                   f"direction, neurons to both 'turn_left' and 'turn_right' (and optionally 'escape') and none "
-                   f"to 'avoidance' (got {n} avoidance, {motor} motor)")
+        acts = {o.actuator for o in self.outputs.values()}
+        turns = acts & {"turn_left", "turn_right"}
+        # a circuit bound to 'escape' alone decides when to avoid; the controller's own
+        # random stream then draws the side (snn_rat.control.motor)
+        decides = turns == {"turn_left", "turn_right"} or (not turns and "escape" in acts)
+        check.that((n == 1 and not motor) or (n == 0 and decides), "outputs",
+                   f"must bind exactly one neuron to the 'avoidance' actuator, or, for a circuit that decides "
+                   f"itself, neurons to both 'turn_left' and 'turn_right' (and optionally 'escape'), or to "
+                   f"'escape' alone, and none to 'avoidance' (got {n} avoidance, {motor} motor)")
 
     @property
     def decides_direction(self) -> bool:
-        """The circuit's motor neurons say which way to turn (``turn_left`` / ``turn_right``)."""
+        """The circuit's motor neurons decide the avoidance (``turn_left`` / ``turn_right``, and
+        ``escape``; a circuit bound to ``escape`` alone says when, not which way)."""
         return any(o.actuator in MOTOR_ACTUATORS for o in self.outputs.values())
 
     def motor(self, actuator: str) -> list[str]:

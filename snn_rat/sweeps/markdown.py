@@ -29,12 +29,12 @@ import csv
 import json
 import math
 import shlex
-import subprocess
 from collections import Counter
 from dataclasses import dataclass
 from itertools import groupby
 from pathlib import Path
 
+from ..core.provenance import package_commit
 from ..results import atomic_write
 from .folder import LOCK, MARKER
 from .orchestrate import RESULTS_FILE
@@ -228,24 +228,6 @@ def sweep_command(info: dict, out: str) -> str:
         words += ["--vary", f"{key}={','.join(str(v) for v in values)}"]
     words += ["--out", out]
     return " ".join(shlex.quote(w) for w in words)
-
-
-def package_commit() -> str | None:
-    """The commit of the checkout this package runs from (``--dirty`` when it has
-    uncommitted changes), or ``None`` when it is not a git checkout of its own."""
-    root = Path(__file__).resolve().parents[2]
-    try:
-        top = subprocess.run(["git", "-C", str(root), "rev-parse", "--show-toplevel"], capture_output=True,
-                             text=True, timeout=10)
-        if top.returncode != 0 or Path(top.stdout.strip()).resolve() != root:
-            return None
-        described = subprocess.run(["git", "-C", str(root), "describe", "--always", "--dirty"],
-                                   capture_output=True, text=True, timeout=10)
-    except (OSError, subprocess.SubprocessError):
-        return None
-    if described.returncode != 0:
-        return None
-    return described.stdout.strip() or None
 
 
 def counted(d: dict[str, int], what: str) -> str:

@@ -1,0 +1,264 @@
+"""The conditioning battery's table: each classic phenomenon, the rat result, and what
+each learning rule makes of it over the seeds of its sweeps:
+``python -m snn_rat.tasks.closed_loop.conditioning SWEEP_DIR... [--out FILE.md [--force]]``.
+
+A sweep folder holds runs of one design (``experiments/conditioning_*.toml``), usually
+over both circuits (``--vary circuit=conditioning,conditioning_error``); the rule of a
+run is read from its resolved circuit, the design from its experiment's name, and an
+acquisition trained with the robot acting on the conditioned neuron (``unbind = []``) is
+the design's instrumental variant.  Per phenomenon a per-seed measure of the design and of
+its own control, both in avoidance onsets per minute of the phase's scored time:
+
+- the tests of one cue (acquisition, blocking, overshadowing, latent inhibition,
+  second-order) count the avoidances the analysis attributes to colour input (so that
+  place-driven avoidances near the bump area, a context's own association, do not count
+  for the cue);
+- extinction, spontaneous recovery and renewal count every avoidance (the cue's and the
+  context's: renewal in Rescorla-Wagner's account comes from the context A's own strength).
+
+The effect is the paired difference (design minus control, seed by seed): its median, the
+bootstrap 95% interval of the median and the Wilcoxon signed-rank p
+(:func:`snn_rat.analysis.stats.paired`); **shown** when the interval excludes 0 on the
+side the rat result predicts and p < 0.05, **opposite** when it excludes 0 on the other
+side, **not shown** otherwise.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+RULES = {"oja": "Oja", "error": "error-driven"}
+SEEDS = 10   # the battery's seeds, 0-9: a cell over fewer says it is partial
+
+
+@dataclass(frozen=True)
+class Phenomenon:
+    """One row of the table: the design (experiment name and variant), the phases whose
+    measure is compared (``design`` vs ``control``; ``"PHASE:first"`` / ``":last"`` for a
+    third of a phase), which avoidances count (``"color"`` or ``"all"``), the sign the rat
+    result predicts for design minus control (+1 or -1), and the rat result."""
+
+    name: str
+    experiment: str
+    design: str
+    control: str
+    count: str
+    sign: int
+    rat: str
+    instrumental: bool = False
+
+
+PHENOMENA = (
+    Phenomenon("acquisition (Pavlovian)", "conditioning_acquisition", "test", "control", "color", +1,
+               "Rats come to fear a cue paired with shock: conditioned suppression of lever pressing grows over "
+               "pairings (Estes & Skinner 1941, rats; Pavlov 1927, dogs)"),
+    Phenomenon("acquisition (instrumental: acting on what it learns)", "conditioning_acquisition", "test", "control",
+               "color", +1, "Avoidance learned while acting on it is sustained by the avoidance itself (two-factor "
+               "theory: Mowrer 1947; rats, shuttle box)", instrumental=True),
+    Phenomenon("extinction", "conditioning_extinction", "extinction:last", "extinction:first", "all", -1,
+               "The cue without the shock: the conditioned response fades over trials (Pavlov 1927; in rats, "
+               "Bouton 2004, Learn Mem 11:485, a review)"),
+    Phenomenon("spontaneous recovery", "conditioning_extinction", "test_after_pause", "test_extinguished", "all", +1,
+               "After extinction and a pause the response partly returns (Pavlov 1927; in rats, Rescorla 2004, "
+               "Learn Mem 11:501, a review)"),
+    Phenomenon("renewal (ABA)", "conditioning_extinction", "test_renewal", "test_extinguished", "all", +1,
+               "Extinguished in context B, the fear returns when tested back in the acquisition context A "
+               "(Bouton & Bolles 1979, Learn Motiv 10:445; rats, conditioned suppression)"),
+    Phenomenon("blocking", "conditioning_blocking", "test_blue", "test_blue_control", "color", -1,
+               "A cue added to one already trained gains little: the added light suppresses far less than after "
+               "compound training alone (Kamin 1969; rats, conditioned suppression)"),
+    Phenomenon("overshadowing", "conditioning_overshadowing", "test_blue", "test_blue_alone", "color", -1,
+               "The weaker element of a compound gains less than when trained alone (Pavlov 1927; in rats, "
+               "Mackintosh 1976, Anim Learn Behav 4:186)"),
+    Phenomenon("latent inhibition", "conditioning_latent_inhibition", "test", "test_control", "color", -1,
+               "A cue shown often without consequence is conditioned more slowly (Lubow & Moore 1959, sheep and "
+               "goats; in rats, Lubow 1973, Psychol Bull 79:398, a review)"),
+    Phenomenon("second-order conditioning", "conditioning_second_order", "test_blue", "test_blue_control", "color",
+               +1, "A cue paired with a trained cue, never with shock, comes to suppress too (Rizley & Rescorla "
+               "1972, J Comp Physiol Psychol 81:1; rats)"),
+)
+
+
+def rule_of(run) -> str:
+    """The run's learning rule (its circuit's plastic synapses share one)."""
+    rules = {p.get("rule", "oja") for p in run.config["circuit"].get("plastic", [])}
+    if len(rules) != 1:
+        raise ValueError(f"{run.path}: the battery's circuits learn by one rule (got {sorted(rules)})")
+    return rules.pop()
+
+
+def instrumental(run) -> bool:
+    """Acquisition trained with the robot acting on every motor neuron."""
+    phases = run.config["experiment"]["phases"]
+    return "training" in phases and not phases["training"].get("unbind")
+
+
+def per_minute(run, phase: str, count: str) -> float:
+    """Avoidance onsets per minute of ``phase``'s scored time; ``PHASE:first`` / ``:last``
+    count the events of that third of the phase (from ``events.json``)."""
+    name, _, third = phase.partition(":")
+    ph = run.summary["phases"][name]
+    if third:
+        dur = ph["duration_s"] / 3
+        lo = 0.0 if third == "first" else 2 * dur
+        ev = [e for e in run.events if e["phase"] == name and lo <= e["t"] < lo + dur
+              and (count == "all" or e["cause"] == count)]
+        return 60.0 * len(ev) / dur
+    scored = ph["duration_s"] - ph["scored_from_s"]
+    n = ph["avoidances_total"] if count == "all" else ph["avoidances"].get(count, 0)
+    return 60.0 * n / scored
+
+
+def collect(folders: list[str]) -> dict:
+    """Every complete run of the folders: ``{(experiment, instrumental, rule): {seed: run}}``."""
+    from ...results.store import load_run
+
+    out: dict = {}
+    for folder in folders:
+        for path in sorted(Path(folder).glob("runs/*/seed-*")):
+            run = load_run(path)
+            if not run.complete:
+                continue
+            key = (run.config["experiment"]["name"], instrumental(run), rule_of(run))
+            out.setdefault(key, {})[int(run.info["seed"])] = run
+    return out
+
+
+def verdict(lo: float, hi: float, p: float, sign: int) -> str:
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        return "not shown"
+    if sign * lo > 0 and sign * hi > 0:
+        return "shown" if p < 0.05 else "not shown"
+    if sign * lo < 0 and sign * hi < 0:
+        return "opposite"
+    return "not shown"
+
+
+def effect(ph: Phenomenon, runs: dict) -> dict | None:
+    """The phenomenon's numbers for one rule's runs (``{seed: run}``), or None without runs."""
+    from ...analysis.stats import describe, paired
+    from ...core.seeding import rng
+
+    if not runs:
+        return None
+    seeds = sorted(runs)
+    a = np.array([per_minute(runs[s], ph.design, ph.count) for s in seeds])
+    b = np.array([per_minute(runs[s], ph.control, ph.count) for s in seeds])
+    stream = f"conditioning/{ph.name}/{rule_of(runs[seeds[0]])}"
+    d = paired(a, b, rng(0, stream + "/paired"))
+    return {"seeds": seeds, "design": describe(a, rng(0, stream + "/design")),
+            "control": describe(b, rng(0, stream + "/control")), "paired": d,
+            "verdict": verdict(d.ci_low, d.ci_high, d.wilcoxon_p, ph.sign)}
+
+
+def _cell(e: dict | None) -> str:
+    if e is None:
+        return "not run"
+    d, a, b = e["paired"], e["design"], e["control"]
+    partial = f"**partial: {len(e['seeds'])} of {SEEDS} seeds**; " if len(e["seeds"]) < SEEDS else ""
+    return (f"{partial}**{e['verdict']}**: {a.median:.2f} vs {b.median:.2f}; difference {d.median_difference:+.2f} "
+            f"[{d.ci_low:+.2f}, {d.ci_high:+.2f}], p = {d.wilcoxon_p:.3g} (seeds {_seeds(e['seeds'])})")
+
+
+def _seeds(seeds: list[int]) -> str:
+    return f"{seeds[0]}-{seeds[-1]}" if seeds == list(range(seeds[0], seeds[-1] + 1)) else ",".join(map(str, seeds))
+
+
+def table(found: dict) -> list[str]:
+    """The phenomena table: one row each, a cell per rule."""
+    lines = ["| phenomenon | the rat result | measure (avoidances / min): design vs control | "
+             + " | ".join(f"{RULES[r]} rule" for r in RULES) + " |",
+             "|---|---|---|" + "---|" * len(RULES)]
+    for ph in PHENOMENA:
+        cells = [_cell(effect(ph, found.get((ph.experiment, ph.instrumental, r), {}))) for r in RULES]
+        which = "colour-caused" if ph.count == "color" else "all"
+        lines.append(f"| {ph.name} | {ph.rat} | {which}: `{ph.design}` vs `{ph.control}` "
+                     f"(`{ph.experiment}`) | " + " | ".join(cells) + " |")
+    return lines
+
+
+def bump_table(found: dict) -> list[str]:
+    """The bumps of every phase, per design and rule: median [min-max] over the seeds."""
+    lines = ["| design | rule | bumps per phase: median [min-max] over the seeds |", "|---|---|---|"]
+    for (exp, instr, rule), runs in sorted(found.items()):
+        first = runs[min(runs)]
+        cells = []
+        for name in first.summary["phases"]:
+            n = [r.summary["phases"][name]["bumper_contacts"] for r in runs.values()]
+            cells.append(f"`{name}` {int(np.median(n))} [{min(n)}-{max(n)}]")
+        what = f"`{exp}`" + (" (instrumental)" if instr else "")
+        lines.append(f"| {what} | {RULES[rule]} | " + ", ".join(cells) + " |")
+    return lines
+
+
+def acquisition_rows(found: dict) -> list[str]:
+    """Acquisition seed by seed: the red weight after training (and whether it held until
+    the first bump, so it climbed in steps at the bumps), test red-zone entries against
+    control's, test colour avoidances."""
+    lines = ["| variant | rule | seed | red -> avoid after training | held until the first bump | red-zone "
+             "entries test / control | colour avoidances in test |", "|---|---|---|---|---|---|---|"]
+    for instr in (False, True):
+        for rule in RULES:
+            for seed, run in sorted(found.get(("conditioning_acquisition", instr, rule), {}).items()):
+                ph = run.summary["phases"]
+                w = ph["training"]["plastic_weights_end"].get("color_red->avoid", math.nan)
+                held = ph["training"].get("plastic_unchanged_until_first_bump")
+                lines.append(f"| {'instrumental' if instr else 'Pavlovian'} | {RULES[rule]} | {seed} | {w:.3f} | "
+                             f"{held} | {ph['test']['red_zone_entries']} / {ph['control']['red_zone_entries']} | "
+                             f"{ph['test']['avoidances'].get('color', 0)} |")
+    return lines
+
+
+def document(folders: list[str], command: str) -> list[str]:
+    """The whole Markdown file: provenance, the phenomena, acquisition seed by seed, bumps."""
+    from ...core.provenance import package_commit
+
+    found = collect(folders)
+    at = package_commit()
+    head = ["# The conditioning battery: rat phenomena and the two learning rules", "",
+            f"Made by `{command}`" + (f" at commit {at}" if at else "") + " from the complete runs of the "
+            "sweep folders named (designs: `experiments/conditioning_*.toml`; measures and verdicts: "
+            "`snn_rat/tasks/closed_loop/conditioning.py`).  A cell gives the design's and the control's median "
+            "avoidances per minute, the paired difference's median with its bootstrap 95% interval, and the "
+            "Wilcoxon signed-rank p; a design with no runs is *not run*.", ""]
+    return (head + table(found) + ["", "## Acquisition, seed by seed", ""] + acquisition_rows(found)
+            + ["", "## The bumps of every phase", ""] + bump_table(found))
+
+
+def main(argv=None) -> int:
+    import argparse
+
+    from ...results.store import RunError
+    from .tables import out_refused, write_table
+
+    prog = "python -m snn_rat.tasks.closed_loop.conditioning"
+    ap = argparse.ArgumentParser(prog=prog, description="The conditioning battery's table from its sweep folders")
+    ap.add_argument("sweeps", nargs="+", help="sweep folders of experiments/conditioning_*.toml")
+    ap.add_argument("--out", help="write the table as Markdown to this file (refused if it exists, unless --force)")
+    ap.add_argument("--force", action="store_true")
+    args = ap.parse_args(argv)
+    if out_refused(args):
+        return 2
+    missing = [f for f in args.sweeps if not (Path(f) / "runs").is_dir()]
+    if missing:
+        print(f"{prog}: error: {', '.join(missing)}: not a sweep folder (no runs/ in it)", file=sys.stderr)
+        return 2
+    command = " ".join([prog, *args.sweeps] + (["--out", args.out] if args.out else []))
+    try:
+        lines = document(args.sweeps, command)
+    except (RunError, KeyError, ValueError) as exc:
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        return 2
+    if args.out:
+        write_table(args.out, [], lines)
+    print("\n".join(lines))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

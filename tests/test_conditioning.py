@@ -1,0 +1,120 @@
+"""The conditioning battery: its designs load for both rules, its circuits differ only in
+the rule, a circuit bound to ``escape`` alone decides when to avoid (not which way), and
+the table command's measures and verdicts on runs."""
+
+import glob
+import json
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from snn_rat.experiment import load_experiment
+from snn_rat.model.circuit import load_circuit
+from snn_rat.tasks.closed_loop import conditioning as cond
+
+DESIGNS = sorted(glob.glob(str(Path(__file__).parents[1] / "experiments" / "conditioning_*.toml")))
+
+
+def test_every_design_loads_for_both_rules_and_names_its_table_phases():
+    assert len(DESIGNS) == 6
+    names = set()
+    for path in DESIGNS:
+        for circuit in ("conditioning", "conditioning_error"):
+            cfg = load_experiment(path, (f"circuit={circuit}",))[0]
+        names.add(cfg.name)
+        for ph in cond.PHENOMENA:
+            if ph.experiment == cfg.name:
+                for phase in (ph.design, ph.control):
+                    assert phase.split(":")[0] in cfg.phases, (cfg.name, phase)
+    assert {ph.experiment for ph in cond.PHENOMENA} == names
+
+
+def test_the_two_circuits_differ_only_in_the_rule_and_its_teacher():
+    oja, err = load_circuit("conditioning"), load_circuit("conditioning_error")
+    assert oja.names == err.names
+    assert {(s.pre, s.post) for s in oja.synapses} - {(s.pre, s.post) for s in err.synapses} == {("vibration", "avoid")}
+    assert [(p.pre, p.post) for p in oja.plastic] == [(p.pre, p.post) for p in err.plastic]
+    assert {p.rule for p in oja.plastic} == {"oja"} and {p.rule for p in err.plastic} == {"error"}
+    assert {p.teacher for p in err.plastic} == {"vibration"}
+
+
+def test_a_circuit_bound_to_escape_alone_decides_when_and_the_controller_draws_the_side():
+    from snn_rat.control import behaviour as bh
+    from snn_rat.control.motor import MotorController
+    from snn_rat.interface.bindings import load_bindings
+
+    circuit, bindings = load_circuit("conditioning"), load_bindings("conditioning")
+    assert bindings.decides_direction
+    ctl = MotorController.for_circuit(circuit, bindings, {}, spec=bh.BehaviourSpec(), cruise_m_s=0.2,
+                                      wheel_separation_m=0.1)
+    assert sorted(ctl.motor_idx) == sorted([circuit.index("escape"), circuit.index("avoid")])
+    counts = np.zeros(len(circuit.neurons))
+    counts[circuit.index("avoid")] = 2
+    sides = set()
+    for seed in range(12):
+        rng = np.random.default_rng(seed)
+        state, _, _, spikes = ctl.decide(bh.BehaviourState(), counts, (0.0, 0.0), 0.05, rng)
+        assert spikes == 2 and state.mode != "explore"
+        sides.add(state.turn_sign)
+    assert sides == {1.0, -1.0}                 # both sides, drawn by the controller's own stream
+    quiet = np.zeros(len(circuit.neurons))
+    quiet[circuit.index("color_red")] = 50      # an input neuron alone starts nothing
+    assert ctl.decide(bh.BehaviourState(), quiet, (0.0, 0.0), 0.05, np.random.default_rng(0))[3] == 0
+
+
+def fake_run(seed, design_rate, control_rate, rule="error"):
+    phases = {"test": {"duration_s": 60.0, "scored_from_s": 0.0, "avoidances_total": design_rate,
+                       "avoidances": {"color": design_rate}},
+              "control": {"duration_s": 60.0, "scored_from_s": 0.0, "avoidances_total": control_rate,
+                          "avoidances": {"color": control_rate}}}
+    return SimpleNamespace(summary={"phases": phases}, events=[], info={"seed": seed}, path=Path(f"seed-{seed}"),
+                           config={"circuit": {"plastic": [{"rule": rule}]}, "experiment": {"phases": {}}})
+
+
+ACQ = cond.PHENOMENA[0]
+
+
+def test_a_consistent_effect_in_the_predicted_direction_is_shown_and_its_reverse_is_opposite():
+    up = {s: fake_run(s, 8 + s % 3, 1) for s in range(10)}
+    e = cond.effect(ACQ, up)
+    assert e["verdict"] == "shown" and e["paired"].median_difference > 0 and e["paired"].wilcoxon_p < 0.05
+    down = {s: fake_run(s, 1, 8 + s % 3) for s in range(10)}
+    assert cond.effect(ACQ, down)["verdict"] == "opposite"
+    mixed = {s: fake_run(s, 5 + (1 if s % 2 else -1), 5) for s in range(10)}
+    assert cond.effect(ACQ, mixed)["verdict"] == "not shown"
+    assert cond.effect(ACQ, {}) is None
+
+
+def test_a_third_of_a_phase_counts_its_own_events_per_minute():
+    run = fake_run(0, 0, 0)
+    run.summary["phases"]["extinction"] = {"duration_s": 90.0, "scored_from_s": 0.0}
+    run.events = ([{"phase": "extinction", "t": t, "cause": "color"} for t in (1.0, 2.0, 29.0)]
+                  + [{"phase": "extinction", "t": 75.0, "cause": "place"}, {"phase": "test", "t": 75.0, "cause": "color"}])
+    assert cond.per_minute(run, "extinction:first", "all") == pytest.approx(6.0)
+    assert cond.per_minute(run, "extinction:last", "all") == pytest.approx(2.0)
+    assert cond.per_minute(run, "extinction:last", "color") == 0.0
+
+
+def test_the_command_reads_real_runs_and_refuses_what_it_must(tmp_path, capsys):
+    from snn_rat.cli import main as cli
+
+    design = [d for d in DESIGNS if d.endswith("conditioning_acquisition.toml")][0]
+    folder = tmp_path / "sweep"
+    run_dir = folder / "runs" / "circuit=conditioning_error" / "seed-0"
+    short = ["--set", "phases.training.duration_s=4.0", "--set", "phases.test.duration_s=2.0",
+             "--set", "phases.control.duration_s=2.0", "--set", "circuit=conditioning_error",
+             "--set", "record_sensors=false", "--set", "parallel=false"]
+    assert cli(["run", design, "--out", str(run_dir), *short]) == 0
+    out = tmp_path / "table.md"
+    assert cond.main([str(folder), "--out", str(out)]) == 0
+    text = out.read_text()
+    assert "| acquisition (Pavlovian) |" in text and "seeds 0-0" in text
+    assert "not run" in text                       # the designs with no runs say so
+    assert "| Pavlovian | error-driven | 0 |" in text
+    assert cond.main([str(folder), "--out", str(out)]) == 2      # no --force: kept
+    assert "exists" in capsys.readouterr().err
+    assert cond.main([str(tmp_path / "nothing")]) == 2
+    assert "not a sweep folder" in capsys.readouterr().err
+    json.loads((run_dir / "summary.json").read_text())
