@@ -117,4 +117,19 @@ def test_the_command_reads_real_runs_and_refuses_what_it_must(tmp_path, capsys):
     assert "exists" in capsys.readouterr().err
     assert cond.main([str(tmp_path / "nothing")]) == 2
     assert "not a sweep folder" in capsys.readouterr().err
+    # the README's block is replaced, the rest of the file kept; no block: refused
+    readme = tmp_path / "README.md"
+    readme.write_text(f"# top\n\n{cond.README_BEGIN}\nold\n{cond.README_END}\n\n## after\n")
+    assert cond.main([str(folder), "--readme", str(readme)]) == 0
+    text = readme.read_text()
+    assert text.startswith("# top\n") and text.endswith("## after\n") and "old" not in text
+    assert "| acquisition (Pavlovian) | not run | " in text and "(partial: 1 of 10 seeds)" in text
+    readme.write_text("# no block\n")
+    assert cond.main([str(folder), "--readme", str(readme)]) == 2
+    assert readme.read_text() == "# no block\n"
+    # the design's figure: a PNG per sweep folder
+    from snn_rat.plots.conditioning import main as figures
+
+    assert figures([str(folder), "-o", str(tmp_path / "figs")]) == 0
+    assert (tmp_path / "figs" / "sweep.png").read_bytes()[:4] == b"\x89PNG"
     json.loads((run_dir / "summary.json").read_text())

@@ -7,7 +7,8 @@ a neuron nothing drives (``column(n) = 1 + max column(pre)``, 0 for a source); n
 to an actuator all go to the last column, so the motor neurons read as the circuit's
 output. Within a column neurons are grouped by population, in the circuit file's order.
 Static synapses are grey, their width growing with the weight; plastic ones are red, drawn
-with their rule and learning rate, and labelled with the initial weight. Run::
+with their rule and learning rate, and labelled with the initial weight; an error rule's
+teacher (its third factor, not a synapse) is a dashed purple arrow onto the post neuron. Run::
 
     python -m snn_rat.plots.circuit associative_turns --bindings associative_turns -o FILE.png
 """
@@ -113,6 +114,13 @@ def draw_circuit(spec: CircuitSpec, bindings=None):
             ax.text(0.9 * x0 + 0.1 * x1, 0.9 * y0 + 0.1 * y1 - 0.12,
                     f"{rule.rule}, eta {rule.eta:g}, w0 {s.weight:g}", fontsize=6.5,
                     color=colour, ha="left", va="bottom", zorder=3)
+    for pair in sorted({(p.teacher, p.post) for p in spec.plastic if p.teacher}):
+        (x0, y0), (x1, y1) = lay.position[pair[0]], lay.position[pair[1]]
+        ax.add_patch(FancyArrowPatch((x0, y0), (x1, y1), arrowstyle="-|>", mutation_scale=9, color="#8e44ad",
+                                     lw=1.2, ls="--", shrinkA=9, shrinkB=9, connectionstyle="arc3,rad=-0.15",
+                                     zorder=1))
+        ax.text(0.55 * x0 + 0.45 * x1, 0.55 * y0 + 0.45 * y1 + 0.3, "teacher (third factor)", fontsize=6.5,
+                color="#8e44ad", ha="center", zorder=3)
     groups = sorted({n.group for n in spec.neurons})
     palette = plt.get_cmap("tab10")
     tint = {g: palette(i % 10) for i, g in enumerate(groups)}

@@ -214,6 +214,42 @@ def acquisition_rows(found: dict) -> list[str]:
     return lines
 
 
+README_BEGIN = "<!-- conditioning table: made by python -m snn_rat.tasks.closed_loop.conditioning --readme -->"
+README_END = "<!-- end of the conditioning table -->"
+
+
+def verdicts(found: dict, command: str) -> list[str]:
+    """The short table for the README: each phenomenon's verdict per rule, with its seeds."""
+    from ...core.provenance import package_commit
+
+    at = package_commit()
+    lines = [README_BEGIN, "", f"Made by `{command}`" + (f" at commit {at}" if at else "")
+             + "; the numbers behind each verdict: `docs/results/conditioning.md`.", "",
+             "| phenomenon (rats show it) | " + " | ".join(f"{RULES[r]} rule" for r in RULES) + " |",
+             "|---|" + "---|" * len(RULES)]
+    for ph in PHENOMENA:
+        cells = []
+        for r in RULES:
+            e = effect(ph, found.get((ph.experiment, ph.instrumental, r), {}))
+            n = 0 if e is None else len(e["seeds"])
+            cells.append("not run" if e is None else
+                         f"{e['verdict']} ({n} seeds)" if n >= SEEDS else f"{e['verdict']} (partial: {n} of {SEEDS} seeds)")
+        lines.append(f"| {ph.name} | " + " | ".join(cells) + " |")
+    return lines + ["", README_END]
+
+
+def replace_block(path: Path, block: list[str]) -> None:
+    """Put ``block`` between the README's markers (refused when they are missing)."""
+    from .tables import write_table
+
+    text = path.read_text()
+    if README_BEGIN not in text or README_END not in text:
+        raise ValueError(f"{path}: no conditioning table block (the lines {README_BEGIN!r} ... {README_END!r})")
+    head, rest = text.split(README_BEGIN, 1)
+    tail = rest.split(README_END, 1)[1]
+    write_table(str(path), [], [head.rstrip("\n") + "\n\n" + "\n".join(block) + tail.rstrip("\n")])
+
+
 def document(folders: list[str], command: str) -> list[str]:
     """The whole Markdown file: provenance, the phenomena, acquisition seed by seed, bumps."""
     from ...core.provenance import package_commit
@@ -241,6 +277,7 @@ def main(argv=None) -> int:
     ap.add_argument("sweeps", nargs="+", help="sweep folders of experiments/conditioning_*.toml")
     ap.add_argument("--out", help="write the table as Markdown to this file (refused if it exists, unless --force)")
     ap.add_argument("--force", action="store_true")
+    ap.add_argument("--readme", help="also put the verdicts into this README's conditioning table block")
     args = ap.parse_args(argv)
     if out_refused(args):
         return 2
@@ -248,10 +285,13 @@ def main(argv=None) -> int:
     if missing:
         print(f"{prog}: error: {', '.join(missing)}: not a sweep folder (no runs/ in it)", file=sys.stderr)
         return 2
-    command = " ".join([prog, *args.sweeps] + (["--out", args.out] if args.out else []))
+    command = " ".join([prog, *args.sweeps] + (["--out", args.out] if args.out else [])
+                       + (["--readme", args.readme] if args.readme else []))
     try:
         lines = document(args.sweeps, command)
-    except (RunError, KeyError, ValueError) as exc:
+        if args.readme:
+            replace_block(Path(args.readme), verdicts(collect(args.sweeps), command))
+    except (RunError, KeyError, ValueError, OSError) as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return 2
     if args.out:
