@@ -8,7 +8,8 @@ from snn_rat.model.circuit import load_circuit
 from snn_rat.plots.circuit import draw_circuit, layout, main
 
 PAIRS = [("associative", "associative"), ("associative_turns", "associative_turns"),
-         ("spatial_memory", "spatial_memory"), ("spatial_turns", "spatial_turns"), ("two_colours", "two_colours")]
+         ("spatial_memory", "spatial_memory"), ("spatial_turns", "spatial_turns"), ("two_colours", "two_colours"),
+         ("conditioning", "conditioning"), ("conditioning_error", "conditioning")]
 
 
 @pytest.mark.parametrize("circuit,bindings", PAIRS)
@@ -24,7 +25,9 @@ def test_every_neuron_and_synapse_is_drawn_with_the_motor_neurons_last(circuit, 
     assert set(lay.sensor) == set(b.inputs) and set(lay.actuator) == set(b.outputs)
     fig = draw_circuit(spec, b)
     ax = fig.axes[0]
-    assert len(ax.patches) == len(spec.synapses)
+    teachers = {(p.teacher, p.post) for p in spec.plastic if p.teacher}   # an error rule's third factor
+    assert len(ax.patches) == len(spec.synapses) + len(teachers)
+    assert sum(t.get_text() == "teacher (third factor)" for t in ax.texts) == len(teachers)
     assert sum(len(c.get_offsets()) for c in ax.collections) == len(spec.neurons)
     assert ax.get_title().startswith(f"{spec.name}: {len(spec.neurons)} neurons, {len(spec.synapses)} synapses "
                                       f"({len(spec.plastic)} plastic")
