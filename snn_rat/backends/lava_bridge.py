@@ -33,39 +33,155 @@ import time
 import numpy as np
 
 
+_ERROR_LIF: tuple | None = None
+
+
+def error_lif_classes() -> tuple:
+    """``(ErrorLIF, ErrorLIFModel)``: the error rule's post neuron, a ``LearningLIF`` whose
+    process model (Lava's ``LIF`` arithmetic, ``PyLifModelBitAcc``) also keeps two 7-bit
+    traces and sends them to its ``LearningDense`` each step: ``y2``, its teacher's (the
+    third-factor input ``a_third_factor_in``, a ``Dense`` of the teacher's spikes, adds to
+    it), and ``y1``, its own (sent before its own spike of the step is added).  Lava 0.10's
+    own ``PyLearningLIFModelFixed`` reads no third factor and sends no trace (its ``run_spk``
+    is ``LIF``'s), so the neuron's trace program is this model; the decays are those of
+    Lava's traces (``floor(q)`` plus 1 when the draw is below ``q``'s fraction), with
+    ``numpy.random.default_rng(rng_seed + 4)`` for ``y1`` and ``+ 5`` for ``y2``, one draw at
+    construction and one per trace per step (:meth:`snn_rat.backends.loihi2.Engine._neuron_traces`)."""
+    global _ERROR_LIF
+    if _ERROR_LIF is not None:
+        return _ERROR_LIF
+    from lava.magma.core.decorator import implements, requires, tag
+    from lava.magma.core.model.py.neuron import LearningNeuronModelFixed
+    from lava.magma.core.model.py.ports import PyOutPort
+    from lava.magma.core.model.py.type import LavaPyType
+    from lava.magma.core.resources import CPU
+    from lava.magma.core.sync.protocols.loihi_protocol import LoihiProtocol
+    from lava.proc.lif.models import AbstractPyLifModelFixed
+    from lava.proc.lif.process import LearningLIF
+
+    class ErrorLIF(LearningLIF):
+        """A ``LearningLIF`` sending its own trace (y1) and its teacher's (y2)."""
+
+        def __init__(self, *, y1_tau: int, y2_tau: int, trace_seed: int, **kwargs):
+            super().__init__(y1_tau=y1_tau, y2_tau=y2_tau, trace_seed=trace_seed, **kwargs)
+
+    @implements(proc=ErrorLIF, protocol=LoihiProtocol)
+    @requires(CPU)
+    @tag("fixed_pt")
+    class ErrorLIFModel(LearningNeuronModelFixed, AbstractPyLifModelFixed):
+        s_out: PyOutPort = LavaPyType(PyOutPort.VEC_DENSE, np.int32, precision=24)
+        vth: int = LavaPyType(int, np.int32, precision=17)
+
+        def __init__(self, proc_params):
+            super().__init__(proc_params)
+            self.effective_vth = 0
+            seed = int(proc_params["trace_seed"])
+            self._decay = [float(np.exp(-1 / np.array([proc_params[k]]))[0]) for k in ("y1_tau", "y2_tau")]
+            self._rng = [np.random.default_rng(seed + 4), np.random.default_rng(seed + 5)]
+            for g in self._rng:
+                g.random()                        # the draw made at construction
+
+        def scale_threshold(self):
+            self.effective_vth = np.left_shift(self.vth, self.vth_shift)
+            self.isthrscaled = True
+
+        def spiking_activation(self):
+            return self.v > self.effective_vth
+
+        def _decayed(self, y: np.ndarray, which: int) -> np.ndarray:
+            u = self._rng[which].random()
+            q = self._decay[which] * y.astype(np.int64)
+            return (np.floor(q) + (u < q % 1)).astype(np.int64)
+
+        def run_spk(self) -> None:
+            a_in = self.a_in.recv()
+            third = self.a_third_factor_in.recv().astype(np.int64)
+            self.scale_bias()
+            if not self.isthrscaled:
+                self.scale_threshold()
+            self.subthr_dynamics(activation_in=a_in)
+            spk = self.spiking_activation()
+            self.reset_voltage(spike_vector=spk)
+            self.s_out.send(spk)
+            y1 = self._decayed(self.y1, 0)
+            y2 = np.clip(self._decayed(self.y2, 1) + third, 0, 127)
+            self.s_out_bap.send(spk)
+            self.s_out_y1.send(y1.astype(np.int32))
+            self.s_out_y2.send(y2.astype(np.int32))
+            self.y1 = np.minimum(y1 + spk.astype(np.int64), 127).astype(np.int32)
+            self.y2 = y2.astype(np.int32)
+
+    _ERROR_LIF = (ErrorLIF, ErrorLIFModel)
+    return _ERROR_LIF
+
+
+def _lif_processes(circuit, rng_seed: int) -> tuple[dict, dict]:
+    """The ``LIF`` processes (an error rule's post neuron: an ``ErrorLIF``), and the
+    exceptions for the run configuration."""
+    from lava.proc.lif.process import LIF
+
+    lifs, models = {}, {}
+    for p in circuit.lifs:
+        if p.traces is None:
+            lifs[p.name] = LIF(shape=(len(p.neurons),), du=4095, dv=p.dv, vth=p.vth, bias_mant=0, bias_exp=0,
+                               name=p.name)
+        else:
+            error_lif, model = error_lif_classes()
+            lifs[p.name] = error_lif(shape=(len(p.neurons),), du=4095, dv=p.dv, vth=p.vth, bias_mant=0,
+                                     bias_exp=0, name=p.name, y1_tau=p.traces[0], y2_tau=p.traces[1],
+                                     trace_seed=rng_seed)
+            models[lifs[p.name]] = model               # keyed by the process itself
+    return lifs, models
+
+
+def _connection(d, lifs: dict, rng_seed: int):
+    """The ``Dense`` / ``LearningDense`` of connection ``d``, its post side connected."""
+    from lava.magma.core.learning.learning_rule import Loihi2FLearningRule, Loihi3FLearningRule
+    from lava.proc.dense.process import Dense, LearningDense
+    from lava.utils.weightutils import SignMode
+
+    post = lifs[d.post]
+    if d.rule is None:
+        conn = Dense(weights=d.weights.astype(float), weight_exp=d.weight_exp, num_weight_bits=8,
+                     sign_mode=SignMode.EXCITATORY, name=d.name)
+        conn.a_out.connect(post.a_third_factor_in if d.port == "third" else post.a_in)
+        return conn
+    r = d.rule
+    if r.kind == "error":
+        rule = Loihi3FLearningRule(dw=r.dw, t_epoch=1, rng_seed=rng_seed)
+    else:
+        rule = Loihi2FLearningRule(dw=r.dw, x1_impulse=1, x1_tau=r.x_tau, y1_impulse=1, y1_tau=r.y_tau,
+                                   t_epoch=1, rng_seed=rng_seed)
+    conn = LearningDense(weights=d.weights.astype(float), weight_exp=d.weight_exp, num_weight_bits=8,
+                         sign_mode=SignMode.EXCITATORY, learning_rule=rule, name=d.name)
+    if r.kind == "error":
+        post.s_out_y1.connect(conn.s_in_y1)
+        post.s_out_y2.connect(conn.s_in_y2)
+    else:
+        post.s_out.connect(conn.s_in_bap)
+    conn.a_out.connect(post.a_in)
+    return conn
+
+
 def run_lava(circuit, rasters: dict, rng_seed: int = 0) -> dict:
     """Build the Lava network of ``circuit`` (:class:`~snn_rat.backends.loihi2.Loihi2Circuit`)
     and run it on ``rasters`` (:func:`~snn_rat.backends.loihi2.input_raster`); returns what
     :func:`snn_rat.backends.loihi2.replay` returns, from Lava."""
-    from lava.magma.core.learning.learning_rule import Loihi2FLearningRule
     from lava.magma.core.run_conditions import RunSteps
     from lava.magma.core.run_configs import Loihi2SimCfg
-    from lava.proc.dense.process import Dense, LearningDense
     from lava.proc.io.source import RingBuffer
-    from lava.proc.lif.process import LIF
     from lava.proc.monitor.process import Monitor
-    from lava.utils.weightutils import SignMode
 
     n_steps = next(iter(rasters.values())).shape[1]
     sources = {name: RingBuffer(data=rasters[name].astype(float)) for name in circuit.sources}
-    lifs = {p.name: LIF(shape=(len(p.neurons),), du=4095, dv=p.dv, vth=p.vth, bias_mant=0, bias_exp=0,
-                        name=p.name) for p in circuit.lifs}
+    lifs, models = _lif_processes(circuit, rng_seed)
     out_port = {**{k: s.s_out for k, s in sources.items()}, **{k: p.s_out for k, p in lifs.items()}}
     learners = {}
     for d in circuit.denses:
-        if d.rule is None:
-            conn = Dense(weights=d.weights.astype(float), weight_exp=d.weight_exp, num_weight_bits=8,
-                         sign_mode=SignMode.EXCITATORY, name=d.name)
-        else:
-            r = d.rule
-            rule = Loihi2FLearningRule(dw=r.dw, x1_impulse=1, x1_tau=r.x_tau, y1_impulse=1, y1_tau=r.y_tau,
-                                       t_epoch=1, rng_seed=rng_seed)
-            conn = LearningDense(weights=d.weights.astype(float), weight_exp=d.weight_exp, num_weight_bits=8,
-                                 sign_mode=SignMode.EXCITATORY, learning_rule=rule, name=d.name)
-            lifs[d.post].s_out.connect(conn.s_in_bap)
+        conn = _connection(d, lifs, rng_seed)
+        if d.rule is not None:
             learners[d.name] = conn
         out_port[d.pre].connect(conn.s_in)
-        conn.a_out.connect(lifs[d.post].a_in)
     spike_mon = {}
     for name, p in lifs.items():
         m = Monitor()
@@ -77,7 +193,8 @@ def run_lava(circuit, rasters: dict, rng_seed: int = 0) -> dict:
         m.probe(conn.weights, n_steps)
         weight_mon[name] = m
     anchor = next(iter(lifs.values()))
-    anchor.run(condition=RunSteps(num_steps=n_steps), run_cfg=Loihi2SimCfg(select_tag="fixed_pt"))
+    anchor.run(condition=RunSteps(num_steps=n_steps),
+               run_cfg=Loihi2SimCfg(select_tag="fixed_pt", exception_proc_model_map=models or None))
     try:
         spikes = {}
         for p in circuit.lifs:

@@ -76,6 +76,9 @@ class Loihi2Backend(FixedPointBackend):
         rng_seed = int(self._seeding.rng(self._seed, f"loihi2/rng_seed/{self._resets}").integers(0, 2 ** 30))
         ints = {}
         for d in self.lava.denses:
+            if d.port == "third":                 # the teacher's spikes: no synapse of the circuit
+                ints[d.name] = d.weights.copy()
+                continue
             post = self.lava.lif(d.post)
             W = np.zeros_like(d.weights)
             for row, col, k in d.entries:

@@ -12,6 +12,16 @@ from .mapping import (ACC_BITS, ACC_FRACTION, ACT_SHIFT, CONN_RANDOM_SEED, DECAY
                       V_MAX, VTH_SHIFT, WEIGHT_BITS, DenseProcess, Loihi2Circuit)
 
 
+Y_TAU_3F = (1 << 16) - 1    # Loihi3FLearningRule's y taus (np.iinfo(np.uint16).max)
+Y1_SEED_OFFSET = 4          # the error neuron's streams: rng_seed + 4 (its own trace) ...
+Y2_SEED_OFFSET = 5          # ... and + 5 (its teacher's); the LearningDense's use + 0..3
+
+
+def _decay(tau: int) -> float:
+    """A trace's one-step decay ``exp(-1 / tau)`` as Lava computes it (0 without a trace)."""
+    return float(np.exp(-1 / np.array([tau]))[0]) if tau > 0 else 0.0
+
+
 class _Stream:
     """A ``numpy.random.default_rng(seed).random(1)[0]`` stream, one draw at a time as
     Lava makes them, drawn in blocks (the same numbers)."""
@@ -69,9 +79,19 @@ class Engine:
         self._xr = {d.name: _Stream(self.rng_seed) for d in self.learners}
         self._yr = {d.name: _Stream(self.rng_seed + 2) for d in self.learners}
         self._wr = {d.name: _Stream(CONN_RANDOM_SEED) for d in self.learners}
-        self._dx = {d.name: float(np.exp(-1 / np.array([d.rule.x_tau]))[0]) for d in self.learners}
-        self._dy = {d.name: float(np.exp(-1 / np.array([d.rule.y_tau]))[0]) for d in self.learners}
-        self._into = {p.name: [d.name for d in c.denses if d.post == p.name] for p in c.lifs}
+        self._dx = {d.name: _decay(d.rule.x_tau) for d in self.learners}
+        # the error rule's Loihi3FLearningRule: y taus 2^16 - 1 (the received traces barely decay)
+        self._dy = {d.name: _decay(d.rule.y_tau if d.rule.kind == "oja" else Y_TAU_3F) for d in self.learners}
+        self._into = {p.name: [d.name for d in c.denses if d.post == p.name and d.port == "a_in"] for p in c.lifs}
+        self._third = {p.name: [d.name for d in c.denses if d.post == p.name and d.port == "third"]
+                       for p in c.lifs}
+        # an error rule's post neuron: its own trace y1 and its teacher's y2, each with a stream
+        traced = [p for p in c.lifs if p.traces is not None]
+        self.T1 = {p.name: [0] * len(p.neurons) for p in traced}
+        self.T2 = {p.name: [0] * len(p.neurons) for p in traced}
+        self.sent = {p.name: ([0] * len(p.neurons), [0] * len(p.neurons)) for p in traced}
+        self._tr = {p.name: (_Stream(self.rng_seed + Y1_SEED_OFFSET), _Stream(self.rng_seed + Y2_SEED_OFFSET),
+                             _decay(p.traces[0]), _decay(p.traces[1])) for p in traced}
 
     def step(self, raster_column=None, learning: bool = True) -> list[int]:
         """One time step; ``raster_column``: source name -> spikes (0/1 per neuron) of the
@@ -100,6 +120,9 @@ class Engine:
                     fired.append(i)
                 v[i] = x
             fired_by[p.name] = spk
+            if p.traces is not None:
+                third = [sum(self.a_buff[dn][j] for dn in self._third[p.name]) for j in range(len(idx))]
+                self._neuron_traces(p.name, third, spk)
         for d in c.denses:
             s_in = raster_column[d.pre] if raster_column is not None and d.pre in raster_column else fired_by[d.pre]
             W = self.W[d.name]
@@ -107,9 +130,64 @@ class Engine:
             out = [sum(row[j] for j in on) for row in W]
             e = d.weight_exp
             self.a_buff[d.name] = [x << e for x in out] if e > 0 else [x >> -e for x in out]
-            if d.rule is not None:
+            if d.rule is not None and d.rule.kind == "error":
+                self._learn_error(d, on, learning)
+            elif d.rule is not None:
                 self._learn(d, on, fired_by[d.post], learning)
         return fired
+
+    def _neuron_traces(self, name: str, third: list[int], spk: list[bool]) -> None:
+        """The error rule's post neuron, after its spikes (the bridge's ``ErrorLIF``): the
+        teacher's trace ``y2`` decays and takes the third-factor input (the teacher's spikes
+        of the step before), its own ``y1`` decays; it sends both (``y1`` without this step's
+        spike), then adds its spike to ``y1``.  Decays as Lava's traces: ``floor(q)`` plus 1
+        when the stream's draw is below ``q``'s fraction, one draw per trace per step."""
+        s1, s2, d1, d2 = self._tr[name]
+        u1, u2 = s1.next(), s2.next()
+        T1, T2 = self.T1[name], self.T2[name]
+        tmax = (1 << TRACE_BITS) - 1
+        sent1 = [0] * len(T1)
+        for j in range(len(T1)):
+            q = d2 * T2[j]
+            T2[j] = min(max(math.floor(q) + (1 if u2 < q % 1 else 0) + third[j], 0), tmax)
+            q = d1 * T1[j]
+            sent1[j] = math.floor(q) + (1 if u1 < q % 1 else 0)
+            T1[j] = min(sent1[j] + (1 if spk[j] else 0), tmax)
+        self.sent[name] = (sent1, list(T2))
+
+    def _learn_error(self, d: DenseProcess, pre_on: list[int], learning: bool) -> None:
+        """Lava's learning phase for a ``LearningDense`` of the error rule
+        (``Loihi3FLearningRule``, ``t_epoch = 1``): ``y1``, ``y2`` as the post neuron sent
+        them this step, decayed once more by tau ``2^16 - 1``; at each pre spike ``dw = A x0 y2
+        - B x0 y1`` into the 15-bit accumulator, stochastically rounded to 8 bits."""
+        name, r = d.name, d.rule
+        xr, yr, wr = self._xr[name], self._yr[name], self._wr[name]
+        xr.next(), yr.next(), xr.next(), yr.next()
+        rw = wr.next()
+        ry, dy = yr.value, self._dy[name]
+        y1s, y2s = self.sent[d.post]
+        hist = []
+        for y in (y1s, y2s):
+            qs = [dy * v for v in y]
+            hist.append([math.floor(q) + (1 if ry < q % 1 else 0) for q in qs])
+        Y1, Y2 = hist
+        self.Y[name] = list(Y1)
+        self.X[name] = [Y2[0]] * len(self.X[name])       # as the fixed_point backend: the teacher's trace
+        if not learning or not pre_on:
+            return
+        lo, hi = -(1 << ACC_BITS) - 1, (1 << ACC_BITS) - 1
+        tlo, thi = -(1 << TRACE_BITS), (1 << TRACE_BITS) - 1
+        sa, sb = r.a_exp + 7, r.b_exp + 7
+        W = self.W[name]
+        for i, row in enumerate(W):
+            pa = min(max(min(max(Y2[i], tlo), thi) * r.a_mant << sa, lo), hi)
+            pb = min(max(min(max(Y1[i], tlo), thi) * -r.b_mant << sb, lo), hi)
+            for j in pre_on:
+                acc = min(max((row[j] << ACC_FRACTION) + pa, lo), hi)
+                acc = max(min(max(acc + pb, lo), hi), 0)       # excitatory sign mode
+                q = acc / float(1 << ACC_FRACTION)
+                new = math.floor(q) + (1 if rw < q % 1 else 0)
+                row[j] = min(max(new, 0), (1 << WEIGHT_BITS) - 1)
 
     def _learn(self, d: DenseProcess, pre_on: list[int], post_spk: list[bool], learning: bool) -> None:
         """Lava's learning phase for one ``LearningDense`` (``t_epoch = 1``)."""

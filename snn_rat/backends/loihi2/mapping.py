@@ -1,9 +1,9 @@
 """Lava's widths and the mapping of a circuit to Lava processes (:func:`map_circuit`): its
 input neurons as spike sources (``RingBuffer``) or ``LIF`` processes, the others as ``LIF``
 processes, its synapse groups as ``Dense`` / ``LearningDense`` with 8-bit weights
-(:func:`quantise`), the Oja rule as a ``Loihi2FLearningRule`` of Lava literals
-(:mod:`.rules`: :func:`literal`, and the threshold shared by several plastic connections
-onto one neuron, :func:`~.rules.fit_rules`); a drive as a ``LIF`` bias (:func:`bias_of`); recorded spikes as the
+(:func:`quantise`), the Oja rule as a ``Loihi2FLearningRule`` and the error rule as a
+``Loihi3FLearningRule`` of Lava literals (:mod:`.rules`: :func:`literal`, and the threshold
+shared by several plastic connections onto one neuron, :func:`~.rules.fit_rules`); a drive as a ``LIF`` bias (:func:`bias_of`); recorded spikes as the
 sources' data (:func:`input_raster`).  The arithmetic: :mod:`snn_rat.backends.loihi2`."""
 
 from __future__ import annotations
@@ -14,7 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 
 # the rule's widths and literals live in .rules; this module re-exports them
-from .rules import MAX_LITERAL_EXP, MAX_LITERAL_MANT, MIN_LITERAL_EXP, WEIGHT_BITS, Rule, fit_rules, literal  # noqa: F401
+from .rules import (MAX_LITERAL_EXP, MAX_LITERAL_MANT, MIN_LITERAL_EXP, WEIGHT_BITS, Rule,  # noqa: F401
+                    fit_error_rules, fit_rules, literal)
 
 DECAY_SHIFT = 12          # decays are 12-bit: v * (4096 - dv) >> 12
 UV_BITS = 24              # u and v are 24-bit signed
@@ -41,6 +42,7 @@ class LifProcess:
     tau_s: float
     dv: int
     vth: int
+    traces: tuple[int, int] | None = None   # an error rule's post neuron: (y1 tau, y2 tau) in steps
 
     @property
     def beta(self) -> float:
@@ -59,6 +61,7 @@ class DenseProcess:
     weight_exp: int
     rule: Rule | None = None
     entries: tuple[tuple[int, int, int], ...] = ()   # (row, column, the circuit's synapse index)
+    port: str = "a_in"            # or "third": the teacher's spikes into the post's third-factor input
 
 
 @dataclass(frozen=True)
@@ -98,17 +101,18 @@ def map_circuit(nir_circuit, inputs: str = "spikes", max_vth: int = (1 << VTH_BI
     neurons, same rule), sensor or not; then each ``LearningDense`` holds plastic synapses
     of one rule and nothing else.  The other neurons share one process per kind and time
     constant.  Several plastic connections onto one neuron share its ``vth``
-    (:func:`~.rules.fit_rules`), each with its own weight exponent.
+    (:func:`~.rules.fit_rules`, :func:`~.rules.fit_error_rules`), each with its own weight
+    exponent.  An error rule's post neuron keeps two traces (``LifProcess.traces``) and
+    gets its teacher's spikes through a ``Dense`` into its third-factor input.
     """
     if inputs not in ("spikes", "lif"):
         raise ValueError(f"inputs must be 'spikes' or 'lif' (got {inputs!r})")
     c = nir_circuit
     plastic = {p["k"]: p for p in c.plastic}
     for p in plastic.values():
-        if p["rule"] != "oja":
-            raise ValueError(f"the loihi2 preset maps Oja's rule only; plastic synapse "
-                             f"{c.names[c.pre[p['k']]]}->{c.names[c.post[p['k']]]} has rule {p['rule']!r} "
-                             f"(its Loihi 2 form, a third-factor trace, is in docs/PORTING.md)")
+        if p["rule"] not in ("oja", "error"):
+            raise ValueError(f"the loihi2 preset maps Oja's rule and the error rule; plastic synapse "
+                             f"{c.names[c.pre[p['k']]]}->{c.names[c.post[p['k']]]} has rule {p['rule']!r}")
     sources, groups = _group_neurons(c, plastic, inputs)
     _check_lif_groups(c, groups)
     conns = _connections(c, plastic, sources, groups)
@@ -121,11 +125,15 @@ def map_circuit(nir_circuit, inputs: str = "spikes", max_vth: int = (1 << VTH_BI
         lifs.append(lif)
     lif_by = {p.name: p for p in lifs}
     denses = [_dense_process(c, ck, ks, plastic, fitted, sources, lif_by) for ck, ks in conns.items()]
+    denses += _teacher_denses(c, plastic, sources, groups)
     return Loihi2Circuit(names=c.names, dt_s=c.dt_s, sources={k: tuple(v) for k, v in sources.items()},
                          lifs=tuple(lifs), denses=tuple(denses))
 
 
-def _rule_key(p: dict) -> tuple[float, ...]:
+def _rule_key(p: dict) -> tuple:
+    if p["rule"] == "error":
+        return ("error", int(p["teacher"])) + tuple(float(p[k]) for k in ("eta", "gain", "tau_teacher_s",
+                                                                           "tau_post_s", "w_min", "w_max"))
     return tuple(float(p[k]) for k in ("eta", "tau_pre_s", "tau_post_s", "w_min", "w_max"))
 
 
@@ -228,11 +236,53 @@ def _lif_process(c, key: str, members: list[int], plastic: dict, onto: list[tupl
     ks_in = [k for k in range(len(c.post)) if int(c.post[k]) in members]
     vth_cap = _vth_cap(c, ks_in, plastic, dv, beta, max_vth, max_drive)
     fit: dict[str, tuple[int, Rule]] = {}
-    if onto:
+    kinds = {p["rule"] for _, p in onto}
+    traces = None
+    if kinds == {"error"}:
+        vth, fit = fit_error_rules(key, onto, beta, vth_cap, c.dt_s)
+        traces = _error_traces(key, onto, fit)
+    elif onto:
+        if len(kinds) > 1:
+            raise ValueError(f"LIF process {key}: the loihi2 preset maps Oja's rule or the error rule onto one "
+                             f"neuron, not both")
         vth, fit = fit_rules(key, onto, beta, vth_cap, c.dt_s)
     else:
         vth = 1 << int(math.floor(math.log2(vth_cap)))
-    return LifProcess(name=key, neurons=tuple(c.names[i] for i in members), tau_s=tau, dv=dv, vth=vth), fit
+    return LifProcess(name=key, neurons=tuple(c.names[i] for i in members), tau_s=tau, dv=dv, vth=vth,
+                      traces=traces), fit
+
+
+def _error_traces(key: str, onto: list[tuple[str, dict]], fit: dict) -> tuple[int, int]:
+    """The post neuron's two traces, ``y1`` its own and ``y2`` its teacher's (taus in
+    steps): one teacher, one ``tau_post`` and one ``tau_teacher`` for every error rule onto
+    it (a neuron sends one ``y1`` and one ``y2``)."""
+    seen = {(int(p["teacher"]), fit[name][1].y_tau, fit[name][1].teacher_tau) for name, p in onto}
+    if len(seen) > 1:
+        raise ValueError(f"LIF process {key}: its error rules need one teacher, one tau_post_s and one "
+                         f"tau_teacher_s (the neuron sends one post trace y1 and one teacher trace y2); got "
+                         f"(teacher, tau_post, tau_teacher in steps) {sorted(seen)}")
+    _, y_tau, r_tau = seen.pop()
+    return y_tau, r_tau
+
+
+def _teacher_denses(c, plastic: dict, sources: dict[str, list[str]],
+                    groups: dict[str, list[int]]) -> list[DenseProcess]:
+    """Per error rule's post neuron, a ``Dense`` from its teacher's process into its
+    third-factor input (``port = "third"``): weight 1 at the teacher, 0 elsewhere, so the
+    neuron receives its teacher's spikes (one step later, as every ``Dense`` delivers)."""
+    names = c.names
+    process_of = {nm: key for key, members in sources.items() for nm in members}
+    process_of.update({names[i]: key for key, members in groups.items() for i in members})
+    teacher_of = {int(c.post[k]): int(p["teacher"]) for k, p in plastic.items() if p["rule"] == "error"}
+    out = []
+    for post, teacher in sorted(teacher_of.items()):
+        pre_p, post_p = process_of[names[teacher]], process_of[names[post]]
+        members = sources.get(pre_p) or [names[i] for i in groups[pre_p]]
+        W = np.zeros((1, len(members)), dtype=np.int64)
+        W[0, members.index(names[teacher])] = 1
+        out.append(DenseProcess(name=f"{pre_p}_teaches_{post_p}", pre=pre_p, post=post_p, weights=W,
+                                weight_exp=0, port="third"))
+    return out
 
 
 def _vth_cap(c, ks_in: list[int], plastic: dict, dv: int, beta: float, max_vth: int, max_drive: float) -> int:

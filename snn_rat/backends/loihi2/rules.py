@@ -1,4 +1,4 @@
-"""Oja's rule as Lava literals (:func:`literal`, :class:`Rule`), and the threshold of a
+"""Oja's rule and the error rule as Lava literals (:func:`literal`, :class:`Rule`), and the threshold of a
 neuron with plastic connections onto it (:func:`fit_rules`).
 
 A ``Loihi2FLearningRule`` of the form ``dw = A y0 x1 - B y0 (y1 - 1) w`` acts on the
@@ -43,10 +43,15 @@ class Rule:
     y_tau: int
     eta: float            # the circuit's
     eta_eff: float        # what the literal B makes of it
+    kind: str = "oja"     # or "error": a Loihi3FLearningRule (:func:`fit_error_rules`)
+    teacher_tau: int = 0  # the error rule's teacher trace (steps)
+    gain_eff: float = 1.0  # the error rule's A / B
 
     @property
     def dw(self) -> str:
         """The rule as Lava's ``dw`` string."""
+        if self.kind == "error":
+            return f"{self.a_mant}*2^{self.a_exp} * x0 * y2 - {self.b_mant}*2^{self.b_exp} * x0 * y1"
         return (f"{self.a_mant}*2^{self.a_exp} * y0 * x1 - "
                 f"{self.b_mant}*2^{self.b_exp} * y0 * (y1 - 1) * w")
 
@@ -131,5 +136,60 @@ def fit_rules(process: str, plastic: list[tuple[str, dict]], beta: float, vth_ca
         rule = Rule(a_mant=a_mant, a_exp=a_exp, b_mant=b_mant, b_exp=b_exp,
                     x_tau=int(round(p["tau_pre_s"] / dt_s)), y_tau=int(round(p["tau_post_s"] / dt_s)),
                     eta=float(p["eta"]), eta_eff=eta_eff)
+        out[name] = (e0 + k, rule)
+    return vth, out
+
+
+def _mantissa_class(value: float) -> float:
+    """``value`` divided by the power of two that brings it into [1, 2), rounded: the class
+    of values equal up to a power of two."""
+    return round(value / 2.0 ** math.floor(math.log2(value)), 9)
+
+
+def fit_error_rules(process: str, plastic: list[tuple[str, dict]], beta: float, vth_cap: int,
+                    dt_s: float) -> tuple[int, dict[str, tuple[int, Rule]]]:
+    """The ``vth`` of LIF process ``process`` and, per error-rule connection onto it
+    (``(name, rule)``, the rule a dict with ``eta``, ``gain``, ``tau_post_s``,
+    ``tau_teacher_s``, ``w_max``), its weight exponent and :class:`Rule`.
+
+    At a pre spike the integer weight moves by ``A y2 - B y1`` (``y2`` the teacher's trace,
+    ``y1`` the post trace, in spikes); with ``W = w beta' vth / 2^e`` that is the circuit's
+    ``eta (gain r - y)`` when ``B = eta beta' vth / 2^e`` and ``A = gain B``.  ``B`` is the
+    largest literal below ``B_top = 255 eta / w_max`` (``W(w_max)`` within 8 bits) whose
+    ``B / eta`` is shared, up to a power of two, by every connection onto the process (one
+    ``vth``); ``A`` the literal nearest ``gain B``.  Refuses connections that share none."""
+    cands = []
+    for name, p in plastic:
+        b_top = ((1 << WEIGHT_BITS) - 1) * p["eta"] / p["w_max"]
+        best: dict[float, tuple[float, int, int]] = {}
+        for e in range(MIN_LITERAL_EXP, MAX_LITERAL_EXP + 1):
+            for m in range(1, MAX_LITERAL_MANT + 1):
+                if m * 2.0 ** e <= b_top:
+                    key = _mantissa_class(m * 2.0 ** e / p["eta"])
+                    best[key] = max(best.get(key, (0.0, 0, 0)), (m * 2.0 ** e, m, e))
+        if not best:
+            raise ValueError(f"plastic connection {name}: no learning-rule literal B = eta beta' vth / 2^e fits "
+                             f"eta {p['eta']:g} with w_max {p['w_max']:g} in 8-bit weights")
+        cands.append((name, p, b_top, best))
+    common = set.intersection(*(set(c[3]) for c in cands))
+    if not common:
+        listed = ", ".join(f"{c[0]}: eta {c[1]['eta']:g}, w_max {c[1]['w_max']:g}" for c in cands)
+        raise ValueError(f"LIF process {process}: its error-rule connections cannot share one vth: each one's "
+                         f"literal B over its eta must agree up to a power of two ({listed})")
+    key = max(common, key=lambda k: (min(c[3][k][0] / c[2] for c in cands), -k))
+    b_val0 = cands[0][3][key][0]
+    ratio = b_val0 / (cands[0][1]["eta"] * beta)          # vth / 2^e of the first connection
+    e0 = int(math.floor(math.log2(vth_cap / ratio)))
+    vth = int(round(ratio * 2.0 ** e0))
+    out = {}
+    for name, p, _, best in cands:
+        b_val, b_mant, b_exp = best[key]
+        k = int(round(math.log2((b_val0 / cands[0][1]["eta"]) / (b_val / p["eta"]))))
+        a_mant, a_exp = literal(p["gain"] * b_val)
+        rule = Rule(a_mant=a_mant, a_exp=a_exp, b_mant=b_mant, b_exp=b_exp, x_tau=0,
+                    y_tau=int(round(p["tau_post_s"] / dt_s)), eta=float(p["eta"]),
+                    eta_eff=b_val * 2.0 ** (e0 + k) / (beta * vth),     # B over the weight's scale
+                    kind="error", teacher_tau=int(round(p["tau_teacher_s"] / dt_s)),
+                    gain_eff=a_mant * 2.0 ** a_exp / b_val)
         out[name] = (e0 + k, rule)
     return vth, out
