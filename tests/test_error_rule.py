@@ -114,7 +114,7 @@ def test_the_fixed_point_backend_runs_the_rule_as_brian2_does():
     assert max(wf) > 0.6 and min(wf) < 0.2
 
 
-def test_the_nir_file_carries_the_rule_and_the_loihi2_preset_refuses_it_by_name():
+def test_the_nir_file_carries_the_rule_and_the_loihi2_preset_maps_it():
     from snn_rat.backends.fixed_point.nir_circuit import parse_nir
     from snn_rat.backends.loihi2.mapping import map_circuit
     from snn_rat.export.nir import roundtrip
@@ -125,8 +125,8 @@ def test_the_nir_file_carries_the_rule_and_the_loihi2_preset_refuses_it_by_name(
     assert (rule["rule"], rule["teacher"], rule["gain"], rule["tau_teacher_s"]) == ("error", "us", 1.5, 0.25)
     c = parse_nir(g)
     assert c.plastic[0]["teacher"] == US and c.plastic[0]["rule"] == "error"
-    with pytest.raises(ValueError, match="maps Oja's rule only.*cs->cr.*'error'"):
-        map_circuit(c)
+    rule = next(d.rule for d in map_circuit(c).denses if d.rule is not None)
+    assert rule.kind == "error" and rule.teacher_tau == 250      # tests/test_loihi2.py has the rest
 
 
 @pytest.mark.parametrize("rule, extra, key", [

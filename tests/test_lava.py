@@ -87,3 +87,41 @@ def test_preset_and_lava_agree_on_every_plastic_synapse_of_the_spatial_memory_ci
         assert np.array_equal(lava["weights"][d.name], mine["weights"][d.name]), d.name
     w = mine["weights"]["place_to_motion"]
     assert np.any(w[-1] > w[0])                                         # a place learned the bump
+
+
+def test_preset_and_lava_agree_step_for_step_on_the_error_rule(tmp_path):
+    """The error rule (a Loihi3FLearningRule, the teacher's spikes into the post neuron's
+    third-factor input): cs plastic onto cr, us the teacher, 6 s of the preset's own
+    closed-loop spikes of cs and us replayed in Lava and in the preset; every spike at the
+    same step, the integer weight the same after every step, and it both rises and falls."""
+    from snn_rat.backends.fixed_point import parse_nir
+    from snn_rat.backends.lava_env import run_bridge
+    from snn_rat.backends.loihi2 import Loihi2Backend, input_raster, map_circuit, replay
+    from snn_rat.core.config import build
+    from snn_rat.export.nir import roundtrip
+    from snn_rat.model.circuit import CircuitSpec
+
+    rule = {"rule": "error", "teacher": "us", "eta": 0.002, "w_min": 0.0, "w_max": 3.0}
+    spec = build(CircuitSpec, {"name": "t", "dt_s": 0.001, "neurons": [{"name": "cs"}, {"name": "us"}, {"name": "cr"}],
+                               "synapses": [{"pre": "cs", "post": "cr", "weight": 0.3}],
+                               "plastic": [{"pre": "cs", "post": "cr", **rule}]}, "test circuit")
+    path = tmp_path / "c.nir"
+    graph = roundtrip(spec, path=path)
+    b = Loihi2Backend(spec, graph=graph, tick_period_s=0.05, seed=0)
+    b.reset(learning=True)
+    ii, tt = [], []
+    for s in range(6):                     # cs at ~100 Hz; us at ~40 Hz in the first second of every four
+        sp = b.run(1.0, lambda t: b.set_drives(np.array([3.0, 1.5 if s % 4 == 0 else 0.0, 0.0])))
+        ii.append(sp.i)
+        tt.append(sp.t + s)
+    i, t = np.concatenate(ii), np.concatenate(tt)
+    si, st = i[i != 2], t[i != 2]
+    circuit = map_circuit(parse_nir(graph))
+    mine = replay(circuit, input_raster(circuit, si, st, 6000), rng_seed=3)
+    lava = run_bridge(path, si, st, 6000, seed=3)
+    assert mine["spikes"]["cr"].size >= 20
+    assert np.array_equal(lava["spikes"]["cr"], mine["spikes"]["cr"])
+    w_mine, w_lava = mine["weights"]["cs_to_cr"], lava["weights"]["cs_to_cr"]
+    assert np.array_equal(w_lava, w_mine)
+    w = w_mine[:, 0, 0]
+    assert w[999] > 2 * w[0] and w[3999] < w[0] and w[5999] > w[3999]     # learned, unlearned, learned again

@@ -316,3 +316,64 @@ def test_the_spatial_memory_experiment_learns_in_lavas_arithmetic_in_closed_loop
     step = 3.0 / 192                                                                   # the colour weight's step
     assert w[-1, 0] > 0.2 > w[0, 0] and w[-1, 1] <= w[0, 1] + step
     assert np.max(w[-1, 2:]) > 0.3 and np.sum(w[-1, 2:] > w[0, 2:] + step) <= 3        # a few places learned
+
+
+def _error_circuit(**plastic):
+    """``cs`` plastic onto ``cr`` by the error rule, ``us`` the teacher (as in
+    tests/test_error_rule.py)."""
+    from snn_rat.core.config import build
+    from snn_rat.model.circuit import CircuitSpec
+
+    rule = {"rule": "error", "teacher": "us", "eta": 0.002, "w_min": 0.0, "w_max": 3.0, **plastic}
+    data = {"name": "t", "dt_s": 0.001, "neurons": [{"name": "cs"}, {"name": "us"}, {"name": "cr"}],
+            "synapses": [{"pre": "cs", "post": "cr", "weight": 0.3}], "plastic": [{"pre": "cs", "post": "cr", **rule}]}
+    return build(CircuitSpec, data, "test circuit")
+
+
+def _error_run(backend, seconds: int) -> list[float]:
+    """``cs`` at ~100 Hz; ``us`` at ~40 Hz in the first second of every four, never after
+    8 s; the weight after each second."""
+    ws = []
+    for s in range(seconds):
+        teach = s < 8 and s % 4 == 0
+        backend.run(1.0, lambda t: backend.set_drives(np.array([3.0, 1.5 if teach else 0.0, 0.0])))
+        ws.append(float(backend.plastic_weights()[0]))
+    return ws
+
+
+def test_the_error_rule_maps_to_a_three_factor_rule_with_the_teacher_on_the_third_factor_input():
+    spec = _error_circuit(gain=1.5)
+    c = map_circuit(parse_nir(roundtrip(spec)), inputs="lif")
+    cr = c.lif("cr")
+    assert cr.traces == (500, 500)                       # y1: tau_post, y2: tau_teacher, in steps
+    plastic = next(d for d in c.denses if d.rule is not None)
+    r = plastic.rule
+    assert r.kind == "error" and r.dw == f"{r.a_mant}*2^{r.a_exp} * x0 * y2 - {r.b_mant}*2^{r.b_exp} * x0 * y1"
+    beta = (4096 - cr.dv) / 4096
+    # B = eta beta' vth / 2^e (to the rounding of vth), A the literal nearest gain B
+    assert r.b_mant * 2.0 ** r.b_exp == pytest.approx(0.002 * beta * cr.vth / 2.0 ** plastic.weight_exp, rel=2e-3)
+    assert r.gain_eff == pytest.approx(1.5, rel=0.1)
+    teach = next(d for d in c.denses if d.port == "third")
+    assert teach.post == "cr" and teach.rule is None and teach.weights.tolist() == [[1]]
+    assert c.sources == {} and "us" in c.lif(teach.pre).neurons
+    replayed = map_circuit(parse_nir(roundtrip(spec)))      # inputs as spike sources: the teacher among them
+    teach = next(d for d in replayed.denses if d.port == "third")
+    assert replayed.sources[teach.pre] == ("us",) and teach.weights.tolist() == [[1]]
+
+
+def test_the_error_rule_learns_with_the_teacher_and_unlearns_without_it_near_the_fixed_point_backend():
+    from snn_rat.backends.fixed_point import FixedPointBackend, FixedPointFormat
+    from snn_rat.backends.loihi2 import Loihi2Backend
+
+    spec = _error_circuit()
+    g = roundtrip(spec)
+    b = Loihi2Backend(spec, graph=g, tick_period_s=0.05, seed=0)
+    b.reset(learning=True)
+    wl = _error_run(b, 12)
+    assert wl[0] > 0.6 and wl[4] > 0.6                  # each taught second raises it
+    assert wl[2] < 0.2 and wl[6] < 0.2 and max(wl[9:]) < 0.2    # and it falls while cs fires alone
+    f = FixedPointBackend(spec, graph=g, tick_period_s=0.05, fmt=FixedPointFormat(weight_bits=12, trace_bits=12))
+    f.reset(learning=True)
+    wf = _error_run(f, 12)
+    diff = np.abs(np.array(wl) - np.array(wf))
+    assert diff.max() < 0.15 and diff.mean() < 0.05

@@ -48,8 +48,21 @@ def error_lif_classes() -> tuple:
     ``numpy.random.default_rng(rng_seed + 4)`` for ``y1`` and ``+ 5`` for ``y2``, one draw at
     construction and one per trace per step (:meth:`snn_rat.backends.loihi2.Engine._neuron_traces`)."""
     global _ERROR_LIF
-    if _ERROR_LIF is not None:
-        return _ERROR_LIF
+    if _ERROR_LIF is None:
+        from lava.proc.lif.process import LearningLIF
+
+        class ErrorLIF(LearningLIF):
+            """A ``LearningLIF`` sending its own trace (y1) and its teacher's (y2)."""
+
+            def __init__(self, *, y1_tau: int, y2_tau: int, trace_seed: int, **kwargs):
+                super().__init__(y1_tau=y1_tau, y2_tau=y2_tau, trace_seed=trace_seed, **kwargs)
+
+        _ERROR_LIF = (ErrorLIF, _error_lif_model(ErrorLIF))
+    return _ERROR_LIF
+
+
+def _error_lif_model(ErrorLIF):
+    """The process model of :func:`error_lif_classes`' ``ErrorLIF``."""
     from lava.magma.core.decorator import implements, requires, tag
     from lava.magma.core.model.py.neuron import LearningNeuronModelFixed
     from lava.magma.core.model.py.ports import PyOutPort
@@ -57,13 +70,6 @@ def error_lif_classes() -> tuple:
     from lava.magma.core.resources import CPU
     from lava.magma.core.sync.protocols.loihi_protocol import LoihiProtocol
     from lava.proc.lif.models import AbstractPyLifModelFixed
-    from lava.proc.lif.process import LearningLIF
-
-    class ErrorLIF(LearningLIF):
-        """A ``LearningLIF`` sending its own trace (y1) and its teacher's (y2)."""
-
-        def __init__(self, *, y1_tau: int, y2_tau: int, trace_seed: int, **kwargs):
-            super().__init__(y1_tau=y1_tau, y2_tau=y2_tau, trace_seed=trace_seed, **kwargs)
 
     @implements(proc=ErrorLIF, protocol=LoihiProtocol)
     @requires(CPU)
@@ -111,8 +117,7 @@ def error_lif_classes() -> tuple:
             self.y1 = np.minimum(y1 + spk.astype(np.int64), 127).astype(np.int32)
             self.y2 = y2.astype(np.int32)
 
-    _ERROR_LIF = (ErrorLIF, ErrorLIFModel)
-    return _ERROR_LIF
+    return ErrorLIFModel
 
 
 def _lif_processes(circuit, rng_seed: int) -> tuple[dict, dict]:
