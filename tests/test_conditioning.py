@@ -4,6 +4,7 @@ the table command's measures and verdicts on runs."""
 
 import glob
 import json
+import shutil
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -117,6 +118,17 @@ def test_the_command_reads_real_runs_and_refuses_what_it_must(tmp_path, capsys):
     assert "exists" in capsys.readouterr().err
     assert cond.main([str(tmp_path / "nothing")]) == 2
     assert "not a sweep folder" in capsys.readouterr().err
+    # one seed twice, or one design and rule from two set-ups (here another gain): refused
+    assert cond.main([str(folder), str(folder)]) == 2
+    assert "seed 0 of conditioning_acquisition (error-driven rule) twice" in capsys.readouterr().err
+    other = tmp_path / "other" / "runs" / "circuit=conditioning_error" / "seed-1"
+    shutil.copytree(run_dir, other)
+    config = json.loads((other / "config.json").read_text())
+    config["circuit"]["plastic"][0]["gain"] *= 2
+    (other / "config.json").write_text(json.dumps(config))
+    (other / "run.json").write_text((other / "run.json").read_text().replace('"seed": 0', '"seed": 1'))
+    assert cond.main([str(folder), str(tmp_path / "other")]) == 2
+    assert "different set-ups" in capsys.readouterr().err
     # the README's block is replaced, the rest of the file kept; no block: refused
     readme = tmp_path / "README.md"
     readme.write_text(f"# top\n\n{cond.README_BEGIN}\nold\n{cond.README_END}\n\n## after\n")

@@ -114,18 +114,42 @@ def per_minute(run, phase: str, count: str) -> float:
     return 60.0 * n / scored
 
 
+def setup(run) -> str:
+    """What a run's result depends on but its seed: the resolved experiment (without its
+    seed), arena, robot, circuit and bindings, as one canonical string."""
+    import json
+
+    c = run.config
+    exp = {k: v for k, v in c["experiment"].items() if k != "seed"}
+    return json.dumps([exp] + [c.get(k) for k in ("arena", "robot", "circuit", "bindings")], sort_keys=True)
+
+
 def collect(folders: list[str]) -> dict:
-    """Every complete run of the folders: ``{(experiment, instrumental, rule): {seed: run}}``."""
+    """Every complete run of the folders: ``{(experiment, instrumental, rule): {seed: run}}``.
+
+    The runs of one key must share one set-up (:func:`setup`): a table that pooled, say, two
+    circuits of the same rule or two lengths of one design would present a mixture as one
+    result, so that is refused, naming the two runs; and so is one seed found twice."""
     from ...results.store import load_run
 
     out: dict = {}
+    first: dict = {}
     for folder in folders:
         for path in sorted(Path(folder).glob("runs/*/seed-*")):
             run = load_run(path)
             if not run.complete:
                 continue
             key = (run.config["experiment"]["name"], instrumental(run), rule_of(run))
-            out.setdefault(key, {})[int(run.info["seed"])] = run
+            seed = int(run.info["seed"])
+            if key in first and setup(run) != setup(first[key]):
+                raise ValueError(f"{path} and {first[key].path}: runs of {key[0]} ({RULES[key[2]]} rule"
+                                 f"{', instrumental' if key[1] else ''}) with different set-ups (circuit, "
+                                 "design, world or bindings): pass the sweep folders of one")
+            if seed in out.get(key, {}):
+                raise ValueError(f"{path} and {out[key][seed].path}: seed {seed} of {key[0]} "
+                                 f"({RULES[key[2]]} rule) twice")
+            first.setdefault(key, run)
+            out.setdefault(key, {})[seed] = run
     return out
 
 
