@@ -65,11 +65,11 @@ def test_a_circuit_bound_to_escape_alone_decides_when_and_the_controller_draws_t
     assert ctl.decide(bh.BehaviourState(), quiet, (0.0, 0.0), 0.05, np.random.default_rng(0))[3] == 0
 
 
-def fake_run(seed, design_rate, control_rate, rule="error"):
-    phases = {"test": {"duration_s": 60.0, "scored_from_s": 0.0, "avoidances_total": design_rate,
+def fake_run(seed, design_rate, control_rate, rule="error", design="test", control="control"):
+    phases = {design: {"duration_s": 60.0, "scored_from_s": 0.0, "avoidances_total": design_rate,
                        "avoidances": {"color": design_rate}},
-              "control": {"duration_s": 60.0, "scored_from_s": 0.0, "avoidances_total": control_rate,
-                          "avoidances": {"color": control_rate}}}
+              control: {"duration_s": 60.0, "scored_from_s": 0.0, "avoidances_total": control_rate,
+                        "avoidances": {"color": control_rate}}}
     return SimpleNamespace(summary={"phases": phases}, events=[], info={"seed": seed}, path=Path(f"seed-{seed}"),
                            config={"circuit": {"plastic": [{"rule": rule}]}, "experiment": {"phases": {}}})
 
@@ -86,6 +86,22 @@ def test_a_consistent_effect_in_the_predicted_direction_is_shown_and_its_reverse
     mixed = {s: fake_run(s, 5 + (1 if s % 2 else -1), 5) for s in range(10)}
     assert cond.effect(ACQ, mixed)["verdict"] == "not shown"
     assert cond.effect(ACQ, {}) is None
+
+
+def test_both_directions_ask_the_same_evidence():
+    """A sign -1 phenomenon (blocking: blue after red gains less): the data of a shown
+    effect reversed are opposite, and an interval that excludes 0 with p >= 0.05 (nine
+    seeds a little one way, one far the other) is not shown either way."""
+    blocking = next(ph for ph in cond.PHENOMENA if ph.name == "blocking")
+    assert blocking.sign == -1
+    less = {s: fake_run(s, 1, 8 + s % 3, design="test_blue", control="test_blue_control") for s in range(10)}
+    assert cond.effect(blocking, less)["verdict"] == "shown"
+    more = {s: fake_run(s, 8 + s % 3, 1, design="test_blue", control="test_blue_control") for s in range(10)}
+    assert cond.effect(blocking, more)["verdict"] == "opposite"
+    d = cond.effect(ACQ, {s: fake_run(s, 2 if s < 9 else 0, 1 if s < 9 else 20) for s in range(10)})["paired"]
+    assert d.ci_low > 0 and d.wilcoxon_p >= 0.05
+    assert cond.verdict(d.ci_low, d.ci_high, d.wilcoxon_p, +1) == "not shown"
+    assert cond.verdict(-d.ci_high, -d.ci_low, d.wilcoxon_p, -1) == "not shown"
 
 
 def test_a_third_of_a_phase_counts_its_own_events_per_minute():

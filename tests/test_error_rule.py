@@ -134,6 +134,8 @@ def test_the_nir_file_carries_the_rule_and_the_loihi2_preset_maps_it():
     ("error", {"teacher": "nobody"}, "plastic[0].teacher"),
     ("error", {"teacher": "cr"}, "plastic[0].teacher"),
     ("oja", {"teacher": "us"}, "plastic[0].teacher"),
+    ("oja", {"gain": 2.0}, "plastic[0].gain"),
+    ("oja", {"tau_teacher_s": 0.3}, "plastic[0].tau_teacher_s"),
     ("error", {"gain": 0.0}, "plastic[0].gain"),
     ("hebb", {}, "plastic[0].rule"),
 ])

@@ -139,9 +139,9 @@ class OjaSpec:
                        "must name the neuron whose spikes teach an 'error' rule (e.g. \"vibration\")")
             check.positive(self, "gain")
         else:
-            check.that(self.teacher is None and self.gain == 1.0 and self.tau_teacher_s == 0.5, "teacher",
-                       f"teacher, gain and tau_teacher_s belong to rule = 'error' (this synapse's rule is "
-                       f"{self.rule!r})")
+            for key, default in self.HASH_NEUTRAL.items():
+                check.that(getattr(self, key) == default, key,
+                           f"belongs to rule = 'error' (this synapse's rule is {self.rule!r})")
 
 
 PlasticSpec = OjaSpec  # the name that says what it is: a plastic synapse of either rule

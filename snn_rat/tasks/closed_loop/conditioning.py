@@ -15,12 +15,17 @@ its own control, both in avoidance onsets per minute of the phase's scored time:
   for the cue);
 - extinction, spontaneous recovery and renewal count every avoidance (the cue's and the
   context's: renewal in Rescorla-Wagner's account comes from the context A's own strength).
+  Extinction compares the last third of the extinction phase with the last third of its
+  control, the same phase from the same weights and start with plasticity off (so a drift
+  within the phase, such as the first avoidances of a start facing the cue, is not read as
+  extinction); the fade within the phase, last third over first third seed by seed, is in
+  :func:`extinction_rows`.
 
 The effect is the paired difference (design minus control, seed by seed): its median, the
 bootstrap 95% interval of the median and the Wilcoxon signed-rank p
 (:func:`snn_rat.analysis.stats.paired`); **shown** when the interval excludes 0 on the
 side the rat result predicts and p < 0.05, **opposite** when it excludes 0 on the other
-side, **not shown** otherwise.
+side and p < 0.05, **not shown** otherwise.
 """
 
 from __future__ import annotations
@@ -60,7 +65,7 @@ PHENOMENA = (
     Phenomenon("acquisition (instrumental: acting on what it learns)", "conditioning_acquisition", "test", "control",
                "color", +1, "Avoidance learned while acting on it is sustained by the avoidance itself (two-factor "
                "theory: Mowrer 1947; rats, shuttle box)", instrumental=True),
-    Phenomenon("extinction", "conditioning_extinction", "extinction:last", "extinction:first", "all", -1,
+    Phenomenon("extinction", "conditioning_extinction", "extinction:last", "extinction_control:last", "all", -1,
                "The cue without the shock: the conditioned response fades over trials (Pavlov 1927; in rats, "
                "Bouton 2004, Learn Mem 11:485, a review)"),
     Phenomenon("spontaneous recovery", "conditioning_extinction", "test_after_pause", "test_extinguished", "all", +1,
@@ -154,10 +159,13 @@ def collect(folders: list[str]) -> dict:
 
 
 def verdict(lo: float, hi: float, p: float, sign: int) -> str:
-    if not (math.isfinite(lo) and math.isfinite(hi)):
+    """``shown`` / ``opposite``: the paired difference's interval ``[lo, hi]`` excludes 0 on
+    the side the rat result predicts (``sign``) / on the other, and the Wilcoxon p < 0.05,
+    the same evidence asked of both directions; else ``not shown``."""
+    if not (math.isfinite(lo) and math.isfinite(hi) and p < 0.05):
         return "not shown"
     if sign * lo > 0 and sign * hi > 0:
-        return "shown" if p < 0.05 else "not shown"
+        return "shown"
     if sign * lo < 0 and sign * hi < 0:
         return "opposite"
     return "not shown"
@@ -238,6 +246,45 @@ def acquisition_rows(found: dict) -> list[str]:
     return lines
 
 
+def extinction_rows(found: dict) -> list[str]:
+    """Extinction seed by seed, per rule: avoidances per minute in the first and the last
+    third of extinction and of its frozen control, the fade ``last / first`` (the issue's
+    measure: <= 1/2 with the interval excluding 1 is a fade), the red weight before and
+    after; then per rule the median fade with its bootstrap 95% interval; and the renewal
+    test back in A against the test after extinction in A, by cause (colour, place)."""
+    from ...analysis.stats import describe
+    from ...core.seeding import rng
+
+    lines = ["| rule | seed | extinction: first / last third (per min) | control: first / last third | fade "
+             "last / first | red -> avoid before / after extinction | renewal test in A: colour + place "
+             "avoidances | test after extinction in A: colour + place |", "|---|---|---|---|---|---|---|---|"]
+    fades = {}
+    for rule in RULES:
+        for seed, run in sorted(found.get(("conditioning_extinction", False, rule), {}).items()):
+            f, last = (per_minute(run, f"extinction:{t}", "all") for t in ("first", "last"))
+            cf, cl = (per_minute(run, f"extinction_control:{t}", "all") for t in ("first", "last"))
+            fade = last / f if f > 0 else math.nan
+            fades.setdefault(rule, []).append(fade)
+            ph = run.summary["phases"]
+            w0 = ph["acquisition"]["plastic_weights_end"].get("color_red->avoid", math.nan)
+            w1 = ph["extinction"]["plastic_weights_end"].get("color_red->avoid", math.nan)
+            by = [ph[name]["avoidances"] for name in ("test_renewal", "test_extinguished")]
+            lines.append(f"| {RULES[rule]} | {seed} | {f:.2f} / {last:.2f} | {cf:.2f} / {cl:.2f} | {fade:.2f} | "
+                         f"{w0:.3f} / {w1:.3f} | " + " | ".join(f"{b.get('color', 0)} + {b.get('place', 0)}"
+                                                                for b in by) + " |")
+    lines += ["", "| rule | seeds | fade last / first: median | 95% CI of the median | seeds at <= 1/2 |",
+              "|---|---|---|---|---|"]
+    for rule, values in fades.items():
+        v = np.array([x for x in values if math.isfinite(x)])
+        if not len(v):
+            lines.append(f"| {RULES[rule]} | 0 | no seed avoided in the first third | | |")
+            continue
+        d = describe(v, rng(0, f"conditioning/extinction_fade/{rule}"))
+        lines.append(f"| {RULES[rule]} | {len(v)} of {len(values)} | {d.median:.2f} | [{d.ci_low:.2f}, "
+                     f"{d.ci_high:.2f}] | {int(np.sum(v <= 0.5))} |")
+    return lines
+
+
 README_BEGIN = "<!-- conditioning table: made by python -m snn_rat.tasks.closed_loop.conditioning --readme -->"
 README_END = "<!-- end of the conditioning table -->"
 
@@ -274,11 +321,11 @@ def replace_block(path: Path, block: list[str]) -> None:
     write_table(str(path), [], [head.rstrip("\n") + "\n\n" + "\n".join(block) + tail.rstrip("\n")])
 
 
-def document(folders: list[str], command: str) -> list[str]:
-    """The whole Markdown file: provenance, the phenomena, acquisition seed by seed, bumps."""
+def document(found: dict, command: str) -> list[str]:
+    """The whole Markdown file from the runs :func:`collect` found: provenance, the
+    phenomena, acquisition and extinction seed by seed, the bumps."""
     from ...core.provenance import package_commit
 
-    found = collect(folders)
     at = package_commit()
     head = ["# The conditioning battery: rat phenomena and the two learning rules", "",
             f"Made by `{command}`" + (f" at commit {at}" if at else "") + " from the complete runs of the "
@@ -287,6 +334,7 @@ def document(folders: list[str], command: str) -> list[str]:
             "avoidances per minute, the paired difference's median with its bootstrap 95% interval, and the "
             "Wilcoxon signed-rank p; a design with no runs is *not run*.", ""]
     return (head + table(found) + ["", "## Acquisition, seed by seed", ""] + acquisition_rows(found)
+            + ["", "## Extinction, seed by seed", ""] + extinction_rows(found)
             + ["", "## The bumps of every phase", ""] + bump_table(found))
 
 
@@ -312,9 +360,10 @@ def main(argv=None) -> int:
     command = " ".join([prog, *args.sweeps] + (["--out", args.out] if args.out else [])
                        + (["--readme", args.readme] if args.readme else []))
     try:
-        lines = document(args.sweeps, command)
+        found = collect(args.sweeps)
+        lines = document(found, command)
         if args.readme:
-            replace_block(Path(args.readme), verdicts(collect(args.sweeps), command))
+            replace_block(Path(args.readme), verdicts(found, command))
     except (RunError, KeyError, ValueError, OSError) as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return 2
