@@ -161,3 +161,37 @@ def test_the_command_reads_real_runs_and_refuses_what_it_must(tmp_path, capsys):
     assert figures([str(folder), "-o", str(tmp_path / "figs")]) == 0
     assert (tmp_path / "figs" / "sweep.png").read_bytes()[:4] == b"\x89PNG"
     json.loads((run_dir / "summary.json").read_text())
+
+
+def extinction_run(seed, first, last, rule="error"):
+    """An extinction run: ``first`` / ``last`` avoidances in those thirds of 240 s of
+    extinction, two and two in its frozen control's; the red weight 0.8 -> 0.3."""
+    run = fake_run(seed, 0, 0, rule=rule)
+    events = [{"phase": "extinction", "t": 10.0 + i, "cause": "color"} for i in range(first)]
+    events += [{"phase": "extinction", "t": 170.0 + i, "cause": "color"} for i in range(last)]
+    events += [{"phase": "extinction_control", "t": t, "cause": "color"} for t in (1.0, 2.0, 200.0, 201.0)]
+    test = {"duration_s": 60.0, "scored_from_s": 0.0, "avoidances_total": 3, "avoidances": {"color": 1, "place": 2}}
+    run.summary["phases"].update({
+        "acquisition": {"plastic_weights_end": {"color_red->avoid": 0.8}},
+        "extinction": {"duration_s": 240.0, "scored_from_s": 0.0, "plastic_weights_end": {"color_red->avoid": 0.3}},
+        "extinction_control": {"duration_s": 240.0, "scored_from_s": 0.0},
+        "test_renewal": test, "test_extinguished": dict(test, avoidances={"color": 0, "place": 1})})
+    run.events = events
+    return run
+
+
+def test_extinction_is_read_against_its_frozen_control_and_its_fade_seed_by_seed():
+    ext = next(ph for ph in cond.PHENOMENA if ph.name == "extinction")
+    assert (ext.design, ext.control, ext.sign) == ("extinction:last", "extinction_control:last", -1)
+    runs = {s: extinction_run(s, 8, 1 + s % 3) for s in range(10)}
+    # a fade within the phase (8 avoidances in its first third, 1-3 in its last) that its frozen
+    # control matches at the end (0.75-2.25 / min against 1.5) is not extinction
+    assert cond.effect(ext, runs)["verdict"] == "not shown"
+    fading = {s: extinction_run(s, 8, s % 2) for s in range(10)}      # 0 or 1 against the control's 2
+    assert cond.effect(ext, fading)["verdict"] == "shown"
+    lines = cond.extinction_rows({("conditioning_extinction", False, "error"): fading})
+    assert "| error-driven | 0 | 6.00 / 0.00 | 1.50 / 1.50 | 0.00 | 0.800 / 0.300 | 1 + 2 | 0 + 1 |" in lines
+    summary = [ln for ln in lines if ln.startswith("| error-driven | 10 of 10 |")]
+    assert len(summary) == 1 and summary[0].endswith("| 10 |")     # every seed's fade <= 1/2
+    none = cond.extinction_rows({("conditioning_extinction", False, "oja"): {0: extinction_run(0, 0, 3, "oja")}})
+    assert any("no seed avoided in the first third" in ln for ln in none)

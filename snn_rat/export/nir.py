@@ -276,7 +276,7 @@ def _error_rule(p, dt_s: float) -> dict:
         "sum_of_products_terms": "x0: pre spike in this step; r: third-factor trace of the teacher's spikes "
                                  "(tau_teacher_s); y1: post trace (tau_post_s)",
         "lava_loihi2": f"Loihi3FLearningRule(dw='{_eta_str(p.eta * p.gain)}*x0*y2 - {_eta_str(p.eta)}*x0*y1', "
-                       f"t_epoch=1); y1, y2 sent each step by the post neuron (a LearningLIF: y1 its trace, "
+                       f"t_epoch=1); y1, y2 sent each step by the post neuron (a LearningLIF whose process model sends them: y1 its trace, "
                        f"tau {p.tau_post_s / dt_s:g} steps; y2 its teacher's, tau {p.tau_teacher_s / dt_s:g} "
                        f"steps, the teacher's spikes through a Dense into a_third_factor_in, one step late)",
         "weights_exported": "frozen: the snapshot the graph was made from",
