@@ -159,7 +159,7 @@ def test_the_command_reads_real_runs_and_refuses_what_it_must(tmp_path, capsys):
     from snn_rat.plots.conditioning import main as figures
 
     assert figures([str(folder), "-o", str(tmp_path / "figs")]) == 0
-    assert (tmp_path / "figs" / "sweep.png").read_bytes()[:4] == b"\x89PNG"
+    assert (tmp_path / "figs" / "conditioning_acquisition.png").read_bytes()[:4] == b"\x89PNG"     # one per design
     json.loads((run_dir / "summary.json").read_text())
 
 

@@ -1,13 +1,16 @@
 """A conditioning design over its phases, per learning rule: the learned weights of the
 cues (red and blue onto the conditioned neuron) along the run, and the avoidance rate of
 each phase, each the median over the seeds with the band between the 25th and 75th
-percentiles.  One figure per sweep folder (a design of ``experiments/conditioning_*.toml``
-swept over seeds and circuits)::
+percentiles.  One figure per design (an experiment of ``experiments/conditioning_*.toml``,
+and the instrumental variant of acquisition apart), a column per learning rule, from the
+runs of the sweep folders given (read as the table reads them,
+:func:`snn_rat.tasks.closed_loop.conditioning.collect`)::
 
     python -m snn_rat.plots.conditioning SWEEP_DIR [SWEEP_DIR ...] -o FOLDER
 
-writes ``FOLDER/<sweep folder name>.png``.  The phases are laid end to end in their order
-(robot time), each labelled; a grey span is a phase with the bumpers in.
+writes ``FOLDER/<design>.png`` (``<design>_instrumental.png`` for the variant).  The phases
+are laid end to end in their order (robot time), each labelled; a grey span is a phase
+with the bumpers in.  A phase's rate is its avoidance onsets per minute of scored time.
 """
 
 from __future__ import annotations
@@ -26,18 +29,6 @@ from .common import save_figure  # noqa: E402
 
 CUES = {"color_red": ("red", "tab:red"), "color_blue": ("blue", "tab:blue")}
 GRID_S = 1.0   # the weights resampled every second of robot time
-
-
-def _runs(folder: Path) -> dict[str, list]:
-    """Complete runs of a sweep folder by grid point (the circuit)."""
-    from ..results.store import load_run
-
-    out: dict[str, list] = {}
-    for path in sorted(folder.glob("runs/*/seed-*")):
-        run = load_run(path)
-        if run.complete:
-            out.setdefault(path.parent.name, []).append(run)
-    return out
 
 
 def _weights(run, label: str) -> tuple[np.ndarray, np.ndarray]:
@@ -71,54 +62,67 @@ def _phase_spans(ax, run) -> list[tuple[str, float, float]]:
     return spans
 
 
-def draw(folder: Path, out: Path) -> Path:
-    """The figure of one sweep folder: a column per circuit, weights above, rates below."""
-    runs = _runs(folder)
-    if not runs:
-        raise ValueError(f"{folder}: no complete run under runs/")
-    fig, axes = plt.subplots(2, len(runs), figsize=(6.2 * len(runs), 6.0), squeeze=False, sharex="col")
-    for col, (point, rs) in enumerate(sorted(runs.items())):
+def draw(name: str, by_rule: dict[str, list], out: Path) -> Path:
+    """The figure of one design: a column per rule (``{rule: [runs]}``), weights above,
+    avoidance rates below; written to ``out/<name>.png``."""
+    from ..tasks.closed_loop.conditioning import RULES
+
+    rules = [r for r in RULES if by_rule.get(r)]
+    fig, axes = plt.subplots(2, len(rules), figsize=(6.2 * len(rules), 6.0), squeeze=False, sharex="col")
+    for col, rule in enumerate(rules):
+        rs = by_rule[rule]
         top, bottom = axes[0, col], axes[1, col]
         spans = _phase_spans(top, rs[0])
         _phase_spans(bottom, rs[0])
         labels = [str(x) for x in rs[0].phase(rs[0].phases[0])["plastic_labels"]]
-        for neuron, (name, color) in CUES.items():
+        for neuron, (cue, color) in CUES.items():
             label = next((lab for lab in labels if lab.startswith(neuron + "->")), None)
             if label:
                 x = _weights(rs[0], label)[0]
-                _band(top, x, np.array([_weights(r, label)[1] for r in rs]), color, f"{name} -> {label.split('->')[1]}")
-        rates = np.array([[60.0 * r.summary["phases"][n]["avoidances_total"] / r.summary["phases"][n]["duration_s"]
+                _band(top, x, np.array([_weights(r, label)[1] for r in rs]), color, f"{cue} -> {label.split('->')[1]}")
+        rates = np.array([[60.0 * r.summary["phases"][n]["avoidances_total"]
+                           / (r.summary["phases"][n]["duration_s"] - r.summary["phases"][n]["scored_from_s"])
                            for n, _, _ in spans] for r in rs])
         mids = [(a + b) / 2 for _, a, b in spans]
         lo, med, hi = np.percentile(rates, [25, 50, 75], axis=0)
         bottom.errorbar(mids, med, yerr=[med - lo, hi - med], fmt="o", color="k", ms=4, capsize=3)
-        for name, a, b in spans:
-            bottom.text((a + b) / 2, 1.0, name, transform=bottom.get_xaxis_transform(), rotation=30,
+        for phase, a, b in spans:
+            bottom.text((a + b) / 2, 1.0, phase, transform=bottom.get_xaxis_transform(), rotation=30,
                         ha="left", va="bottom", fontsize=7)
-        rule = {p.get("rule", "oja") for p in rs[0].config["circuit"].get("plastic", [])}
-        top.set_title(f"{point}: {', '.join(sorted(rule))} rule ({len(rs)} seeds)", fontsize=9)
+        top.set_title(f"{RULES[rule]} rule, circuit {rs[0].config['circuit']['name']} ({len(rs)} seeds)", fontsize=9)
         top.set_ylabel("weight onto the conditioned neuron")
         bottom.set_ylabel("avoidances / min (median, IQR)")
         bottom.set_xlabel("robot time (s), phases end to end")
         top.legend(fontsize=7, loc="upper right")
-    fig.suptitle(f"{folder.name}\ncue weights (median, IQR band) and avoidance rate per phase; grey: bumpers in",
+    fig.suptitle(f"{name}\ncue weights (median, IQR band) and avoidance rate per phase; grey: bumpers in",
                  fontsize=10)
     fig.tight_layout()
     out.mkdir(parents=True, exist_ok=True)
-    return save_figure(fig, out / f"{folder.name}.png")
+    return save_figure(fig, out / f"{name}.png")
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m snn_rat.plots.conditioning", description=__doc__.split("\n\n")[0])
+    from ..results.store import RunError
+    from ..tasks.closed_loop.conditioning import collect
+
+    prog = "python -m snn_rat.plots.conditioning"
+    ap = argparse.ArgumentParser(prog=prog, description=__doc__.split("\n\n")[0])
     ap.add_argument("sweeps", nargs="+")
     ap.add_argument("-o", "--out", required=True, help="folder for the figures")
     args = ap.parse_args(argv)
-    for folder in args.sweeps:
-        try:
-            print(draw(Path(folder), Path(args.out)))
-        except (ValueError, KeyError) as exc:
-            print(f"python -m snn_rat.plots.conditioning: error: {exc}", file=sys.stderr)
-            return 2
+    try:
+        found = collect(args.sweeps)
+        if not found:
+            raise ValueError(f"{', '.join(args.sweeps)}: no complete run under runs/")
+        designs: dict[str, dict] = {}
+        for (experiment, instrumental, rule), runs in found.items():
+            name = experiment + ("_instrumental" if instrumental else "")
+            designs.setdefault(name, {})[rule] = [runs[s] for s in sorted(runs)]
+        for name, by_rule in sorted(designs.items()):
+            print(draw(name, by_rule, Path(args.out)))
+    except (RunError, ValueError, KeyError) as exc:
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        return 2
     return 0
 
 
