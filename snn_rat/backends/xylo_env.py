@@ -1,0 +1,125 @@
+"""The Xylo side environment: SynSense's ``XyloSim`` (Rockpool 3.1, ``xylosim`` 0.1.3).
+
+Rockpool pins ``nir <= 1.0.4`` where the project uses 1.0.8, so Xylo's simulator lives in
+a virtual environment of its own, made by::
+
+    python -m snn_rat.backends.xylo_env          # makes .venv-xylo (or $SNN_RAT_XYLO_ENV)
+
+from the running interpreter with :data:`XYLO_REQUIREMENTS` from the package index
+(``xylosim`` builds from its source: a C++ compiler is needed).  Rockpool's ``xylo``
+extra, which would add ``samna``, is not installed: ``samna``'s package on the index only
+downloads the real one when imported, which fails without that network, and Rockpool
+imports its Xylo modules without it (its ``missing_backend_shim`` stands in for the
+hardware-only parts; ``XyloSim.from_specification`` of the Xylo Audio 2 core,
+``rockpool.devices.xylo.syns61201``, needs no ``samna``).  Where the environment cannot
+be made it says why and exits 2; the tests that need it skip with that reason.
+
+:func:`run_bridge` runs :mod:`snn_rat.backends.xylo_bridge` there on a Xylo specification
+(:func:`snn_rat.backends.xylo.map_circuit`) and an input raster.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+XYLO_REQUIREMENTS = ("rockpool==3.1.0", "xylosim==0.1.3", "numpy<2.4", "scipy")
+PACKAGE_DIR = Path(__file__).resolve().parents[1]          # .../snn_rat
+IMPORT_CHECK = "import xylosim.v2; from rockpool.devices.xylo.syns61201 import XyloSim; XyloSim.from_specification"
+
+
+def default_env_dir() -> Path:
+    """``$SNN_RAT_XYLO_ENV``, else ``.venv-xylo`` in the project checkout (or the current
+    directory when the package is installed elsewhere)."""
+    if os.environ.get("SNN_RAT_XYLO_ENV"):
+        return Path(os.environ["SNN_RAT_XYLO_ENV"])
+    root = PACKAGE_DIR.parent
+    return (root if (root / "pyproject.toml").exists() else Path.cwd()) / ".venv-xylo"
+
+
+def xylo_python(env: Path | None = None) -> tuple[str | None, str]:
+    """The side environment's interpreter if ``XyloSim`` imports there, else ``None`` and why."""
+    env = Path(env or default_env_dir()).absolute()
+    py = env / "bin" / "python"
+    if not py.exists():
+        return None, f"no Xylo side environment at {env} (make it with: python -m snn_rat.backends.xylo_env)"
+    out = subprocess.run([str(py), "-c", IMPORT_CHECK], capture_output=True, text=True, timeout=600)
+    if out.returncode != 0:
+        last = (out.stderr.strip().splitlines() or ["no message"])[-1]
+        return None, f"{py}: rockpool's XyloSim does not import ({last})"
+    return str(py), "ok"
+
+
+def make_env(env: Path | None = None, python: str | None = None) -> Path:
+    """Create the side environment (idempotent); :class:`RuntimeError` with pip's last lines
+    where the install fails."""
+    env = Path(env or default_env_dir()).absolute()
+    if xylo_python(env)[0]:
+        print(f"xylo side environment: {env} (present)")
+        return env
+    python = python or sys.executable
+    print(f"+ {python} -m venv {env}")
+    subprocess.run([python, "-m", "venv", str(env)], check=True)
+    pip = [str(env / "bin" / "python"), "-m", "pip", "install", "-q"]
+    print("+ " + " ".join(pip + list(XYLO_REQUIREMENTS)))
+    out = subprocess.run(pip + list(XYLO_REQUIREMENTS), capture_output=True, text=True)
+    if out.returncode != 0:
+        errors = [ln for ln in out.stderr.splitlines() if not ln.startswith("WARNING: Location")]
+        raise RuntimeError("pip install failed (exit %d):\n%s" % (out.returncode, "\n".join(errors[-25:])))
+    py, why = xylo_python(env)
+    if py is None:
+        raise RuntimeError(why)
+    return env
+
+
+def run_bridge(spec: dict[str, np.ndarray], raster: np.ndarray, env: Path | None = None,
+               timeout_s: float = 7200) -> dict:
+    """Run ``XyloSim.from_specification(**spec)`` on the input raster ``(n_steps, n_in)``;
+    returns ``hidden`` and ``out`` (spike rasters of the hidden and output neurons),
+    ``wall_s`` and ``rockpool_version``."""
+    py, why = xylo_python(env)
+    if py is None:
+        raise RuntimeError(why)
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        (tmp / "path").mkdir()
+        (tmp / "path" / "snn_rat").symlink_to(PACKAGE_DIR, target_is_directory=True)
+        np.savez(tmp / "in.npz", raster=np.asarray(raster, np.int64), **{f"spec/{k}": np.asarray(v) for k, v in spec.items()})
+        envvars = {**os.environ, "PYTHONPATH": str(tmp / "path"), "PYTHONNOUSERSITE": "1"}
+        envvars.pop("PYTHONHOME", None)
+        cmd = [py, "-m", "snn_rat.backends.xylo_bridge", "--inputs", str(tmp / "in.npz"), "--out", str(tmp / "out.npz")]
+        out = subprocess.run(cmd, capture_output=True, text=True, env=envvars, timeout=timeout_s, cwd=tmp)
+        if out.returncode != 0:
+            raise RuntimeError(f"the Xylo bridge failed (exit {out.returncode}):\n{out.stderr[-3000:]}")
+        with np.load(tmp / "out.npz") as f:
+            return {"hidden": f["hidden"], "out": f["out"], "wall_s": float(f["wall_s"]),
+                    "rockpool_version": str(f["rockpool_version"])}
+
+
+def main(argv=None) -> int:
+    import argparse
+
+    ap = argparse.ArgumentParser(prog="python -m snn_rat.backends.xylo_env",
+                                 description="Make the Xylo side environment (rockpool 3.1.0, xylosim 0.1.3).")
+    ap.add_argument("--env", default=None, help=f"where (default {default_env_dir()})")
+    ap.add_argument("--python", default=None, help="the interpreter to make it from (default: this one)")
+    args = ap.parse_args(argv)
+    try:
+        env = make_env(Path(args.env) if args.env else None, args.python)
+    except RuntimeError as e:
+        print(f"xylo side environment: not made: {e}", file=sys.stderr)
+        return 2
+    except subprocess.CalledProcessError as e:
+        print(f"xylo side environment: failed: {e}", file=sys.stderr)
+        return 1
+    print(f"xylo side environment ready: {env}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
