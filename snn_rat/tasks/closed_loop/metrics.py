@@ -18,16 +18,20 @@ from .config import ClosedLoopExperiment
 # --------------------------------------------------------------------------- metrics
 
 
-def summarize(records: list, arena, exp: ClosedLoopExperiment) -> dict:
-    """The metrics of ``summary.json``: per phase (:func:`phase_summary`), and at the top
-    level the weights of the first phase that learned and the zone and colour measures of
-    every phase that did not."""
+def summarize(records: list, arena, exp: ClosedLoopExperiment, circuit=None) -> dict:
+    """The metrics of ``summary.json``: per phase (:func:`phase_summary`, and with
+    ``circuit``, the :class:`~snn_rat.model.circuit.CircuitSpec` the run ran, its cost in
+    NeuroBench's terms under ``cost``, :func:`phase_cost`), and at the top level the
+    weights of the first phase that learned and the zone and colour measures of every
+    phase that did not."""
     out: dict = {"phases": {}, "real_time_factor": None}
     robot_s = wall_s = 0.0
     for rec in records:
         robot_s += rec.duration_s
         wall_s += rec.wall_s
         out["phases"][rec.name] = phase_summary(rec, arena, exp.phases.get(rec.name))
+        if circuit is not None:
+            out["phases"][rec.name]["cost"] = phase_cost(rec, circuit, exp)
     out["real_time_factor"] = robot_s / wall_s if wall_s > 0 else None
     out["place_cells"] = place_summary(records, arena, split_phases(to_dict(exp.phases))[1])
     if any(p.cue_offset_deg or p.start == "random" for p in exp.phases.values()):
@@ -47,6 +51,37 @@ def summarize(records: list, arena, exp: ClosedLoopExperiment) -> dict:
             if "blue_zone_entries" in ph[name]:
                 out[f"{name}_blue_zone_entries"] = ph[name]["blue_zone_entries"]
     return out
+
+
+def cost_backend(exp: ClosedLoopExperiment) -> str:
+    """The format the cost report counts the circuit in: ``loihi2`` for the ``loihi2``
+    preset, else the experiment's ``circuit_backend`` (as
+    :func:`snn_rat.analysis.cost.run_cost` reads it from ``config.json``)."""
+    return "loihi2" if exp.fixed_point.preset == "loihi2" else str(exp.circuit_backend)
+
+
+def phase_cost(rec, circuit, exp: ClosedLoopExperiment) -> dict:
+    """The phase's NeuroBench metrics (:func:`snn_rat.analysis.cost.phase_cost`: footprint in
+    bytes, connection and activation sparsity, dense SynOps, effective ACs and MACs per
+    second of robot time, spikes per population, energy per chip in W), from the phase's
+    spikes, ticks and plastic weights exactly as :func:`snn_rat.analysis.cost.run_cost`
+    reads them back from its ``phase_<name>.npz``; the plastic weights start at the
+    phase's first recorded tick.  Strings (the backend's name) are left out."""
+    from ...analysis import cost
+
+    tk = rec.ticks
+    t = np.asarray(tk["t"])
+    if len(t) < 2:
+        return {}
+    duration = float(t[-1] + (t[1] - t[0]))
+    w = np.array(circuit.initial_weights(), dtype=float)
+    pw = np.asarray(tk["plastic_weights"])
+    if len(pw) and circuit.plastic:
+        w[circuit.plastic_indices()] = pw[0]
+    c = cost.phase_cost(circuit, w, rec.spike_i, rec.spike_t, duration, cost_backend(exp), to_dict(exp.fixed_point),
+                        tick_t=t, plastic_w=pw if pw.size else None)
+    c.pop("backend")
+    return c
 
 
 def phase_summary(rec, arena, spec) -> dict:

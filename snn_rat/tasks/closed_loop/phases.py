@@ -164,7 +164,7 @@ def run(exp: ClosedLoopExperiment, seed: int, run_dir, progress=None, overrides:
             _save(run_dir, rec, records[:-1], events, f, exp, summary=False)
     finally:
         loop.close()
-    store.write_json(run_dir / "summary.json", summarize(records, f.arena, exp))
+    store.write_json(run_dir / "summary.json", summarize(records, f.arena, exp, f.circuit))
 
 
 def _save(run_dir, rec, before: list, events: list, f: Files, exp, summary: bool = True) -> None:
@@ -177,6 +177,6 @@ def _save(run_dir, rec, before: list, events: list, f: Files, exp, summary: bool
     timing[rec.name] = {"wall_s": rec.wall_s, **rec.timing}
     store.write_json(run_dir / "timing.json", timing)
     if summary:
-        store.write_json(run_dir / "summary.json", summarize(before + [rec], f.arena, exp))
+        store.write_json(run_dir / "summary.json", summarize(before + [rec], f.arena, exp, f.circuit))
 
 
