@@ -8,10 +8,13 @@ a virtual environment of its own, made by::
 from the running interpreter with :data:`XYLO_REQUIREMENTS` from the package index
 (``xylosim`` builds from its source: a C++ compiler is needed).  Rockpool's ``xylo``
 extra, which would add ``samna``, is not installed: ``samna``'s package on the index only
-downloads the real one when imported, which fails without that network, and Rockpool
-imports its Xylo modules without it (its ``missing_backend_shim`` stands in for the
-hardware-only parts; ``XyloSim.from_specification`` of the Xylo Audio 2 core,
-``rockpool.devices.xylo.syns61201``, needs no ``samna``).  Where the environment cannot
+downloads the real one when imported, which fails without that network, and
+``rockpool.devices.xylo`` imports ``samna`` for its hardware kits.  :func:`make_env`
+therefore puts a stand-in, ``snn_rat/backends/xylo_shim/samna.py``, into the side
+environment's site-packages as ``samna`` (:func:`install_samna_shim`; never on the
+project's own path): it lets those imports through and raises if any of it is used.
+``XyloSim.from_specification`` of the Xylo Audio 2 core, ``rockpool.devices.xylo.syns61201``,
+never uses it.  Where the environment cannot
 be made it says why and exits 2; the tests that need it skip with that reason.
 
 :func:`run_bridge` runs :mod:`snn_rat.backends.xylo_bridge` there on a Xylo specification
@@ -28,8 +31,9 @@ from pathlib import Path
 
 import numpy as np
 
-XYLO_REQUIREMENTS = ("rockpool==3.1.0", "xylosim==0.1.3", "numpy<2.4", "scipy")
+XYLO_REQUIREMENTS = ("rockpool==3.1.0", "xylosim==0.1.3", "numpy<2.4", "scipy", "bitstruct", "packaging")
 PACKAGE_DIR = Path(__file__).resolve().parents[1]          # .../snn_rat
+SHIM = Path(__file__).resolve().parent / "xylo_shim" / "samna.py"
 IMPORT_CHECK = "import xylosim.v2; from rockpool.devices.xylo.syns61201 import XyloSim; XyloSim.from_specification"
 
 
@@ -55,6 +59,24 @@ def xylo_python(env: Path | None = None) -> tuple[str | None, str]:
     return str(py), "ok"
 
 
+def install_samna_shim(env: Path) -> Path:
+    """Copy :mod:`snn_rat.backends.xylo_shim.samna` into the side environment's
+    site-packages as the package ``samna`` (``samna/__init__.py``); refuses to replace a
+    ``samna`` that is not the shim.  Returns the file written."""
+    env = Path(env).absolute()
+    py = env / "bin" / "python"
+    site = subprocess.run([str(py), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+                          capture_output=True, text=True, check=True).stdout.strip()
+    target = Path(site) / "samna" / "__init__.py"
+    if target.exists() and "__snn_rat_shim__" not in target.read_text():
+        raise RuntimeError(f"{target}: a samna package that is not the project's stand-in is installed; "
+                           "remove it or use another environment")
+    target.parent.mkdir(parents=True, exist_ok=True)
+    target.write_text(SHIM.read_text())
+    print(f"+ samna stand-in: {target}")
+    return target
+
+
 def make_env(env: Path | None = None, python: str | None = None) -> Path:
     """Create the side environment (idempotent); :class:`RuntimeError` with pip's last lines
     where the install fails."""
@@ -71,6 +93,7 @@ def make_env(env: Path | None = None, python: str | None = None) -> Path:
     if out.returncode != 0:
         errors = [ln for ln in out.stderr.splitlines() if not ln.startswith("WARNING: Location")]
         raise RuntimeError("pip install failed (exit %d):\n%s" % (out.returncode, "\n".join(errors[-25:])))
+    install_samna_shim(env)
     py, why = xylo_python(env)
     if py is None:
         raise RuntimeError(why)
