@@ -170,3 +170,37 @@ def test_the_associative_circuit_counted_by_hand():
     assert c["spikes"] == {"grid": 2, "place": 1, "vibration": 1, "color": 1, "motion": 1}
     # loihi2: 32 8-bit weights, 4 LIF neurons of 105 bits, 1 plastic synapse of two 7-bit traces
     assert c["footprint_bytes"]["total"] == pytest.approx((32 * 8 + 4 * 105 + 14) / 8)
+
+
+def test_a_short_closed_loop_phase_counted_by_hand_and_its_summary(export_run):
+    """On the saved phases of a short default run (24 s of training with two bumps, 4 s of
+    test and control): synaptic events = the sum over every spike of its neuron's fan-out
+    (the synapses in the circuit file that leave it), counted here from the spike list and
+    the synapse list alone; activation sparsity and dense SynOps from the step count; and
+    ``summary.json``'s ``phases.<name>.cost`` is what the cost command reads back."""
+    run = export_run
+    spec = cost.build(CircuitSpec, json.loads((run.path / "config.json").read_text())["circuit"], "config.json",
+                      "circuit")
+    fan_out = {n: sum(1 for s in spec.synapses if s.pre == n and s.weight != 0) for n in spec.names}
+    lif = {n.name for n in spec.neurons if n.group in ("place", "motion")}
+    from_file = cost.run_cost(run.path)["phases"]
+    total = 0
+    for ph in ("training", "test", "control"):
+        p = run.phase(ph)
+        names = [str(n) for n in p["neuron_names"]]
+        spikes = [names[i] for i in np.asarray(p["spike_i"])]
+        plastic_w = np.asarray(p.stream("plastic_weights"))
+        assert np.all(plastic_w > 0)                 # no plastic weight at 0: every spike of color counts
+        steps = int(round((float(p.t[-1]) + float(p.t[1] - p.t[0])) / spec.dt_s))
+        by_hand = sum(fan_out[n] for n in spikes)
+        c = run.summary["phases"][ph]["cost"]
+        assert c["synops"]["effective_acs"] == by_hand, ph
+        assert c["synops"]["dense"] == steps * 32 and c["synops"]["effective_macs"] == 0
+        assert c["activation_sparsity"] == pytest.approx(1 - sum(n in lif for n in spikes) / (4 * steps), abs=0)
+        assert c["effective_acs_per_s"] == pytest.approx(by_hand / (steps * spec.dt_s))
+        assert c["spikes"]["motion"] == run.summary["phases"][ph]["spikes"]["motion"]
+        mine = dict(from_file[ph])
+        assert mine.pop("backend") == "brian2"
+        assert json.loads(json.dumps(mine)) == c, ph
+        total += by_hand
+    assert run.summary["phases"]["training"]["spikes"]["vibration"] > 0 and total > 0
