@@ -34,6 +34,12 @@ exact wrap to ``(-pi, pi]`` of :mod:`snn_rat.core.angles`: the pose estimate's a
 most 7.1e-15), the heading and position error measures of the summaries (at most 3e-13
 deg) and 16 bins of the grid-field walk map (1.8e-15) moved; every spike, count, rate,
 event and discrete value stayed the same.
+Extended when every closed-loop phase's summary gained its cost report
+(``phases.<name>.cost``, :mod:`snn_rat.analysis.cost`): the new key of each phase of the
+associative_learning, vibration_avoidance and quantisation cases was added to the recorded
+summaries and nothing else was rewritten; a fresh run of those six cases gave every array
+digest, event and earlier summary value as recorded (one float of quantisation seed 3
+differs in its last bits, as this platform's floats may).
 """
 
 from __future__ import annotations
