@@ -34,8 +34,10 @@ HOMES = {
     "pybullet_utils": ("worlds/pybullet/",),
     "cv2": ("perception/color.py",),
     "matplotlib": ("plots/",),
-    "nir": ("export/nir.py", "backends/snntorch_replay.py", "backends/fixed_point/nir_circuit.py"),
-    "torch": ("backends/snntorch_replay.py", "backends/nir_importers.py"),
+    "nir": ("export/nir.py", "backends/snntorch_replay.py", "backends/fixed_point/nir_circuit.py",
+            "backends/neurobench_bridge.py"),
+    # the NeuroBench bridge runs in its side environment (as lava_bridge.py runs in Lava's)
+    "torch": ("backends/snntorch_replay.py", "backends/nir_importers.py", "backends/neurobench_bridge.py"),
     "snntorch": ("backends/snntorch_replay.py", "backends/nir_importers.py"),
     "norse": ("backends/nir_importers.py",),
     "nirtorch": ("backends/nir_importers.py",),

@@ -8,7 +8,8 @@ n)``); ``OUT.json`` gets NeuroBench's results (``Footprint``, ``ConnectionSparsi
 ``ActivationSparsity``, ``SynapticOperations``) and the versions, ``OUT.npz`` the replay's
 spikes of every LIF node (``spikes/NODE``).
 
-The model is :func:`step_net`: the torch modules of :mod:`snn_rat.backends.snntorch_replay`
+The model is :func:`step_net`: the torch modules of
+:func:`snn_rat.backends.snntorch_replay.torch_modules`
 (a ``torch.nn.Linear`` per ``Linear`` node, an ``snntorch.Leaky`` per ``LIF`` node) in
 float32, stepped once per time step as NeuroBench's ``SNNTorchModel`` steps a network: at
 step ``t`` every ``Leaky`` takes what its ``Linear`` nodes computed at ``t - 1`` (Brian2's
@@ -32,11 +33,11 @@ def step_net(graph):
     import nir
     import torch
 
-    from .snntorch_replay import _modules, _topological
+    from .snntorch_replay import topological_order, torch_modules
 
     dt = float(graph.metadata["dt_s"])
-    order, preds = _topological(graph)
-    mods = _modules(graph, dt)
+    order, preds = topological_order(graph)
+    mods = torch_modules(graph, dt)
     inputs = [k for k in order if isinstance(graph.nodes[k], nir.Input)]
     sizes = {k: int(np.prod(np.asarray(graph.nodes[k].input_type["input"]))) for k in inputs}
     linears = [k for k in order if isinstance(graph.nodes[k], nir.Linear)]

@@ -27,7 +27,11 @@ import torch
 from .replay import matched_share
 
 
-def _topological(graph) -> list[str]:
+def topological_order(graph) -> tuple[list[str], dict[str, list[str]]]:
+    """``(order, preds)``: the nodes of a feed-forward NIR ``graph`` with every node after
+    the nodes that feed it, and each node's presynaptic nodes (in edge order); raises
+    ``ValueError`` on a cycle.  Shared by :func:`replay` and the NeuroBench bridge
+    (:func:`snn_rat.backends.neurobench_bridge.step_net`)."""
     preds: dict[str, list[str]] = {k: [] for k in graph.nodes}
     for a, b in graph.edges:
         preds[b].append(a)
@@ -56,8 +60,8 @@ def replay(graph, inputs: dict[str, np.ndarray], n_steps: int) -> dict[str, np.n
     import nir
 
     dt = float(graph.metadata["dt_s"])
-    order, preds = _topological(graph)
-    modules = _modules(graph, dt)
+    order, preds = topological_order(graph)
+    modules = torch_modules(graph, dt)
     # feed-forward graph: each node over the whole run at once, in topological order; only
     # the neurons step through time (a Linear's output is a matrix product of its input)
     full: dict[str, torch.Tensor] = {}
@@ -82,10 +86,13 @@ def replay(graph, inputs: dict[str, np.ndarray], n_steps: int) -> dict[str, np.n
     return out
 
 
-def _modules(graph, dt: float) -> dict[str, object]:
-    """The snnTorch module of every ``LIF`` node (a ``Leaky``, leaking by
-    ``exp(-dt / tau)`` per step) and the torch module of every ``Linear`` (its weight the
-    jump ``r W / tau_post`` decayed once); refuses a LIF that ``Leaky`` cannot be."""
+def torch_modules(graph, dt: float) -> dict[str, object]:
+    """Node name -> module, in float64: the snnTorch module of every ``LIF`` node (a
+    ``Leaky``, leaking by ``exp(-dt / tau)`` per step of ``dt`` seconds, resetting to zero)
+    and the torch module of every ``Linear`` (a bias-free ``torch.nn.Linear`` whose weight
+    is the jump ``r W / tau_post`` decayed once, in units of the post neuron's ``v``);
+    refuses a LIF that ``Leaky`` cannot be.  Shared by :func:`replay` and the NeuroBench
+    bridge (:func:`snn_rat.backends.neurobench_bridge.step_net`)."""
     import nir
 
     tau_of = {k: np.asarray(n.tau, float) for k, n in graph.nodes.items() if isinstance(n, nir.LIF)}
