@@ -106,8 +106,34 @@ def _quantise(values: np.ndarray, scale: int, shift: int) -> np.ndarray:
 
 def map_circuit(circuit, outputs=("motion",), weight_bits: int = 8, scale_range=(512, 8192)) -> XyloMap:
     """``circuit`` (a :class:`~snn_rat.backends.fixed_point.nir_circuit.NirCircuit`) as a
-    Xylo specification; ``outputs`` the neurons read out (each gets a readout neuron)."""
+    Xylo specification; ``outputs`` the neurons read out (each gets a readout neuron).
+
+    The steps, each a function of this module: :func:`assign_neurons` (input channels,
+    hidden and readout neurons, Xylo's limits), :func:`membrane_decays` (``dash_mem`` and
+    the current's peak response per hidden neuron), :func:`threshold_units` (each weight
+    in threshold units over that response), :func:`choose_scale` (threshold and bit
+    shifts), :func:`weight_matrices` (the 8-bit matrices), :func:`specification` (the
+    keyword arguments of ``XyloSim.from_specification``) and :func:`change_list`."""
     names, dt = tuple(circuit.names), float(circuit.dt_s)
+    inputs, hidden, outputs = assign_neurons(circuit, outputs)
+    dash_mem, gain, vth = membrane_decays(circuit, hidden)
+    x, from_input = threshold_units(circuit, inputs, gain, vth)
+    err, scale, (shift_in, shift_rec) = choose_scale(x, from_input, weight_bits, scale_range)
+    w_in, w_rec, q, eff = weight_matrices(circuit, inputs, hidden, x, from_input, scale, (shift_in, shift_rec),
+                                          gain, vth, weight_bits)
+    spec = specification(w_in, w_rec, hidden, outputs, dash_mem, scale, (shift_in, shift_rec), dt, weight_bits)
+    changes = change_list(circuit, inputs, hidden, outputs, dash_mem, gain, err, scale, (shift_in, shift_rec),
+                          from_input, q, eff)
+    return XyloMap(names=names, dt_s=dt, inputs=inputs, hidden=hidden, outputs=outputs, spec=spec, scale=scale,
+                   weights_effective=eff, changes=tuple(changes))
+
+
+def assign_neurons(circuit, outputs) -> tuple[tuple[str, ...], tuple[str, ...], tuple[str, ...]]:
+    """``(inputs, hidden, outputs)``: the neurons no synapse drives (Xylo's input
+    channels), the driven ones (hidden neurons), and the read-out ones; refuses a circuit
+    beyond Xylo's 16 inputs, 1000 hidden or 8 readout neurons, an output that is no hidden
+    neuron, and a hidden neuron whose ``v_leak`` or ``v_reset`` is not 0."""
+    names = tuple(circuit.names)
     driven = set(int(j) for j in circuit.post)
     inputs = tuple(n for k, n in enumerate(names) if k not in driven)
     hidden = tuple(n for k, n in enumerate(names) if k in driven)
@@ -124,14 +150,38 @@ def map_circuit(circuit, outputs=("motion",), weight_bits: int = 8, scale_range=
         bad = [names[j] for j in range(len(names)) if names[j] in hidden and abs(getattr(circuit, key)[j]) > 1e-12]
         if bad:
             raise ValueError(f"{key} of {bad} is not 0; Xylo's neurons rest and reset at 0")
-    idx = {n: k for k, n in enumerate(names)}
+    return inputs, hidden, outputs
+
+
+def membrane_decays(circuit, hidden) -> tuple[dict[str, int], dict[str, float], dict[str, float]]:
+    """Per hidden neuron: ``dash_mem`` (its ``tau_m`` as a power of two,
+    :func:`dash_for_tau`), the peak membrane response to a unit input through a current of
+    :data:`DASH_SYN` (:func:`psp_gain`, dimensionless) and its ``v_threshold`` (the
+    project's units of ``v``)."""
+    idx = {n: k for k, n in enumerate(circuit.names)}
+    dt = float(circuit.dt_s)
     dash_mem = {n: dash_for_tau(float(circuit.tau_s[idx[n]]), dt) for n in hidden}
     gain = {n: psp_gain(dash_mem[n]) for n in hidden}
-    # each synapse in threshold units of its post neuron, divided by the current's gain
     vth = {n: float(circuit.v_threshold[idx[n]]) for n in hidden}
+    return dash_mem, gain, vth
+
+
+def threshold_units(circuit, inputs, gain, vth) -> tuple[np.ndarray, np.ndarray]:
+    """Each synapse's weight in threshold units of its post neuron, divided by that
+    neuron's current gain (synapse order), and whether it comes from an input channel
+    (``weights_in``) rather than a hidden neuron (``weights_rec``)."""
+    names = tuple(circuit.names)
     x = np.array([float(w) / vth[names[b]] / gain[names[b]] for w, b in zip(circuit.weights, circuit.post)])
     from_input = np.array([names[a] in inputs for a in circuit.pre], dtype=bool)
+    return x, from_input
 
+
+def choose_scale(x: np.ndarray, from_input: np.ndarray, weight_bits: int,
+                 scale_range=(512, 8192)) -> tuple[float, int, list[int]]:
+    """``(err, scale, [shift_in, shift_rec])``: the threshold ``scale`` (state units per
+    threshold) in ``scale_range`` whose weights, quantised to ``weight_bits`` with the
+    smallest bit shift of each matrix that fits them, have the smallest largest relative
+    rounding error ``err`` (the first such scale)."""
     best = None
     for scale in range(scale_range[0], scale_range[1] + 1):
         shifts = [_shift_for(x[m], scale, weight_bits) for m in (from_input, ~from_input)]
@@ -143,12 +193,21 @@ def map_circuit(circuit, outputs=("motion",), weight_bits: int = 8, scale_range=
                 err = max(err, float(np.max(np.abs(q - x[nz]) / np.abs(x[nz]))))
         if best is None or err < best[0] - 1e-12:
             best = (err, scale, shifts)
-    err, scale, (shift_in, shift_rec) = best
+    return best
 
-    nh, ni, no = len(hidden), len(inputs), len(outputs)
-    w_in = np.zeros((ni, nh, 2), np.int64)
-    w_rec = np.zeros((nh, nh, 2), np.int64)
+
+def weight_matrices(circuit, inputs, hidden, x, from_input, scale: int, shifts, gain, vth,
+                    weight_bits: int) -> tuple[np.ndarray, np.ndarray, list[int], np.ndarray]:
+    """``(w_in, w_rec, q, eff)``: the integer matrices ``(inputs, hidden, 2)`` and
+    ``(hidden, hidden, 2)`` (every synapse on Xylo's first synaptic current), each
+    synapse's integer weight ``q`` and the weight Xylo holds back in the project's units
+    (synapse order); refuses a matrix entry beyond ``weight_bits``."""
+    names = tuple(circuit.names)
+    shift_in, shift_rec = shifts
+    w_in = np.zeros((len(inputs), len(hidden), 2), np.int64)
+    w_rec = np.zeros((len(hidden), len(hidden), 2), np.int64)
     eff = np.zeros(len(circuit.weights))
+    qs = []
     for k, (a, b) in enumerate(zip(circuit.pre, circuit.post)):
         pre, post = names[a], names[b]
         s = shift_in if from_input[k] else shift_rec
@@ -158,15 +217,25 @@ def map_circuit(circuit, outputs=("motion",), weight_bits: int = 8, scale_range=
         else:
             w_rec[hidden.index(pre), hidden.index(post), 0] += q
         eff[k] = q * 2 ** s / scale * gain[post] * vth[post]
+        qs.append(q)
     top = 2 ** (weight_bits - 1) - 1
     if max(np.abs(w_in).max(initial=0), np.abs(w_rec).max(initial=0)) > top + 1:
         raise ValueError("a weight does not fit Xylo's 8 bits (two synapses onto one pair?)")
-    # the readout: each relays its hidden neuron (weight 127 onto a threshold of 63: one
-    # output spike per hidden spike, the step after)
+    return w_in, w_rec, qs, eff
+
+
+def specification(w_in, w_rec, hidden, outputs, dash_mem, scale: int, shifts, dt: float, weight_bits: int) -> dict:
+    """The keyword arguments of ``XyloSim.from_specification``: the weight matrices, the
+    readout (each output's hidden neuron onto its readout neuron at the largest weight,
+    threshold half of it: one output spike per hidden spike, the step after), the decays,
+    the thresholds (``scale`` state units), the bit shifts and ``dt`` (s)."""
+    shift_in, shift_rec = shifts
+    nh, no = len(hidden), len(outputs)
+    top = 2 ** (weight_bits - 1) - 1
     w_out = np.zeros((nh, no), np.int64)
     for j, o in enumerate(outputs):
         w_out[hidden.index(o), j] = top
-    spec = {
+    return {
         "weights_in": w_in, "weights_rec": w_rec, "weights_out": w_out,
         "dash_mem": np.array([dash_mem[n] for n in hidden]), "dash_syn": np.full(nh, DASH_SYN),
         "dash_syn_2": np.full(nh, DASH_SYN), "dash_mem_out": np.full(no, 1), "dash_syn_out": np.full(no, 1),
@@ -175,8 +244,20 @@ def map_circuit(circuit, outputs=("motion",), weight_bits: int = 8, scale_range=
         "weight_shift_in": shift_in, "weight_shift_rec": shift_rec, "weight_shift_out": 0,
         "dt": dt,
     }
-    changes = [f"input channels: {', '.join(inputs)} ({ni} of {MAX_INPUTS}; their recorded spikes); hidden neurons: "
-               f"{', '.join(hidden)}; readout: " + ", ".join(f"{o} relayed by readout {j}" for j, o in enumerate(outputs))]
+
+
+def change_list(circuit, inputs, hidden, outputs, dash_mem, gain, err: float, scale: int, shifts,
+                from_input, q, eff) -> list[str]:
+    """What the mapping changed, one sentence each: the neurons' roles, each hidden
+    neuron's decays, the threshold and shifts with the largest rounding error, every
+    synapse's weight before and after, the reset and refractory period, the frozen
+    plastic synapses."""
+    names, dt = tuple(circuit.names), float(circuit.dt_s)
+    idx = {n: k for k, n in enumerate(names)}
+    shift_in, shift_rec = shifts
+    changes = [f"input channels: {', '.join(inputs)} ({len(inputs)} of {MAX_INPUTS}; their recorded spikes); "
+               f"hidden neurons: {', '.join(hidden)}; readout: "
+               + ", ".join(f"{o} relayed by readout {j}" for j, o in enumerate(outputs))]
     for n in hidden:
         tau = float(circuit.tau_s[idx[n]])
         changes.append(f"{n}: tau_m {tau * 1e3:g} ms -> dash_mem {dash_mem[n]} ({tau_of_dash(dash_mem[n], dt) * 1e3:.1f} ms); "
@@ -186,8 +267,7 @@ def map_circuit(circuit, outputs=("motion",), weight_bits: int = 8, scale_range=
                    f"recurrent {shift_rec}; largest relative weight rounding error {err:.2%}")
     for k, (a, b) in enumerate(zip(circuit.pre, circuit.post)):
         s = shift_in if from_input[k] else shift_rec
-        q = int(_quantise(np.array([x[k]]), scale, s)[0])
-        changes.append(f"{names[a]} -> {names[b]}: w {float(circuit.weights[k]):.6g} -> {q} << {s} "
+        changes.append(f"{names[a]} -> {names[b]}: w {float(circuit.weights[k]):.6g} -> {q[k]} << {s} "
                        f"(as Xylo holds it: {eff[k]:.6g})")
     refr = sorted({float(circuit.refractory_s[idx[n]]) for n in hidden})
     changes.append("reset to 0 -> subtraction of the threshold (the overshoot kept); refractory period "
@@ -195,8 +275,7 @@ def map_circuit(circuit, outputs=("motion",), weight_bits: int = 8, scale_range=
     if circuit.plastic:
         changes.append("no learning: " + ", ".join(f"{names[circuit.pre[p['k']]]} -> {names[circuit.post[p['k']]]}"
                                                    for p in circuit.plastic) + " frozen at the file's weight")
-    return XyloMap(names=names, dt_s=dt, inputs=inputs, hidden=hidden, outputs=outputs, spec=spec, scale=scale,
-                   weights_effective=eff, changes=tuple(changes))
+    return changes
 
 
 def input_raster(xmap: XyloMap, spike_i, spike_t, n_steps: int, delay_steps: int = 0) -> np.ndarray:
