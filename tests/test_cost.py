@@ -204,3 +204,71 @@ def test_a_short_closed_loop_phase_counted_by_hand_and_its_summary(export_run):
         assert json.loads(json.dumps(mine)) == c, ph
         total += by_hand
     assert run.summary["phases"]["training"]["spikes"]["vibration"] > 0 and total > 0
+
+
+def test_acs_over_time_by_presynaptic_population_counted_by_hand():
+    from snn_rat.analysis.cost_series import acs_by_population
+
+    # bins of 4 ms over the 10 steps: [0, 4), [4, 8), [8, 10) ms. In the first: a_0's
+    # spikes in steps 0 and 3 reach b_0 and c (2 each), a_1's in step 1 reaches b_0 (1),
+    # b_0's in step 2 reaches c (1); c projects nowhere and is left out
+    start, width, series = acs_by_population(SPEC, None, SPIKE_I, SPIKE_T, DURATION, bin_s=0.004)
+    np.testing.assert_allclose(start, [0.0, 0.004, 0.008])
+    np.testing.assert_allclose(width, [0.004, 0.004, 0.002])
+    assert sorted(series) == ["a", "b"]
+    np.testing.assert_allclose(series["a"], [5 / 0.004, 0.0, 0.0])
+    np.testing.assert_allclose(series["b"], [1 / 0.004, 0.0, 0.0])
+    # the plastic weight at 0 from the tick at 2 ms: a_0's spike in step 3 reaches b_0 only
+    _, _, late = acs_by_population(SPEC, None, SPIKE_I, SPIKE_T, DURATION, tick_t=[0.0, 0.002],
+                                   plastic_w=[[0.2], [0.0]], bin_s=0.004)
+    np.testing.assert_allclose(late["a"], [4 / 0.004, 0.0, 0.0])
+
+
+def test_cost_png_of_a_short_run_draws_the_summarys_operations_and_energy(export_run, tmp_path, monkeypatch):
+    """``python -m snn_rat.plots.cost RUN -o FILE`` writes a PNG; the figure's step lines
+    add up, phase by phase, to ``summary.json``'s effective ACs, and its bars are the
+    summary's energy per chip and phase (read back from the drawn bars and the axis unit);
+    the run's figure set draws it."""
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import StepPatch
+
+    from snn_rat.plots import closed_loop
+    from snn_rat.plots import cost as cost_plot
+
+    run = export_run
+    out = tmp_path / "cost.png"
+    assert cost_plot.main([str(run.path), "-o", str(out)]) == 0
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 20_000
+    summary = run.summary["phases"]
+
+    fig = cost_plot.plot_cost(run)
+    top, bottom = fig.axes[:2]
+    assert run.path.name in fig._suptitle.get_text()
+    offsets = run.phase_offsets()
+    drawn = dict.fromkeys(run.phases, 0.0)
+    for patch in top.patches:
+        if isinstance(patch, StepPatch):
+            values, edges = patch.get_data().values, patch.get_data().edges
+            phase = min(offsets, key=lambda p: abs(offsets[p] - edges[0]))
+            drawn[phase] += float(np.nansum(values * np.diff(edges)))
+    for ph in run.phases:
+        assert drawn[ph] == pytest.approx(summary[ph]["cost"]["synops"]["effective_acs"], rel=1e-9), ph
+        assert drawn[ph] > 0
+
+    prefix = bottom.get_ylabel().split("(")[1].split("W)")[0]
+    factor = {"p": 1e-12, "n": 1e-9, "µ": 1e-6, "m": 1e-3, "": 1.0}[prefix]
+    phases = [t.get_text() for t in bottom.get_xticklabels()]
+    assert phases == run.phases
+    chips = list(summary[phases[0]]["cost"]["energy"])
+    for chip in chips:
+        bars = [p for p in bottom.patches if p.get_gid() == f"energy:{chip}"]
+        assert len(bars) == len(phases), chip
+        for ph, bar in zip(phases, bars):
+            assert bar.get_height() * factor == pytest.approx(summary[ph]["cost"]["energy"][chip]["total_W"],
+                                                              rel=1e-9), (chip, ph)
+    plt.close(fig)
+
+    drawn_by_set = []
+    monkeypatch.setattr(closed_loop, "save_all", lambda r, figs: drawn_by_set.extend(figs) or [])
+    closed_loop.save_loop_figures(run)
+    assert "cost" in drawn_by_set

@@ -154,24 +154,34 @@ def synaptic_operations(ls: list[Layer], idx: np.ndarray, steps: np.ndarray, n_s
     ``tick_t`` (s) and ``plastic_w`` (ticks x plastic synapses) give the plastic weights in
     time; without them the layers' own weights hold throughout."""
     dense = n_steps * sum(lay.weights.size for lay in ls)
-    acs = 0
+    acs = int(acs_per_activation(ls, idx, steps, dt_s, tick_t, plastic_w).sum())
+    return {"dense": int(dense), "effective_acs": acs, "effective_macs": 0}
+
+
+def acs_per_activation(ls: list[Layer], idx: np.ndarray, steps: np.ndarray, dt_s: float,
+                       tick_t=None, plastic_w=None) -> np.ndarray:
+    """The effective ACs of each active ``(idx[k], steps[k])`` pair (:func:`spike_steps`):
+    its neuron's fan-out at that step, the nonzero weights of its columns over every layer
+    (a plastic weight at its value at the control tick, ``tick_t`` in s, the step falls
+    in); an integer array the length of ``idx``, summing to the effective AC count."""
+    per = np.zeros(len(idx), dtype=np.int64)
     for lay in ls:
         fixed = lay.weights != 0
         for r, c, _ in lay.plastic:
             fixed[r, c] = False
         fan = fixed.sum(axis=0)
         for c, pre in enumerate(lay.pre_idx):
-            at = steps[idx == pre]
-            acs += int(fan[c]) * len(at)
+            mine = idx == pre
+            per[mine] += int(fan[c])
             for r, col, j in lay.plastic:
-                if col != c:
+                if col != c or not mine.any():
                     continue
-                if plastic_w is None or len(at) == 0:
-                    acs += len(at) * int(lay.weights[r, col] != 0)
+                if plastic_w is None:
+                    per[mine] += int(lay.weights[r, col] != 0)
                     continue
-                k = np.clip(np.searchsorted(np.asarray(tick_t), at * dt_s + 1e-9, side="right") - 1, 0, None)
-                acs += int(np.sum(np.asarray(plastic_w)[k, j] != 0))
-    return {"dense": int(dense), "effective_acs": acs, "effective_macs": 0}
+                k = np.clip(np.searchsorted(np.asarray(tick_t), steps[mine] * dt_s + 1e-9, side="right") - 1, 0, None)
+                per[mine] += (np.asarray(plastic_w)[k, j] != 0).astype(np.int64)
+    return per
 
 
 def population_spikes(spec: CircuitSpec, idx: np.ndarray) -> dict[str, int]:
@@ -249,6 +259,21 @@ def _phase_arrays(path: Path) -> dict:
     return arrays
 
 
+def phase_inputs(folder: Path, spec: CircuitSpec, phase: str) -> dict:
+    """The keyword arguments of :func:`phase_cost` for one phase of a saved run folder:
+    ``weights`` (the circuit's, the plastic ones at the phase's first tick), ``spike_i``,
+    ``spike_t`` (s), ``duration_s`` (the ticks' span, s), ``tick_t`` (s) and ``plastic_w``."""
+    a = _phase_arrays(Path(folder) / f"phase_{phase}.npz")
+    t = a["tick_t"]
+    if len(t) < 2:
+        raise CostError(f"{Path(folder) / f'phase_{phase}.npz'}: tick_t has {len(t)} ticks; no duration")
+    w = np.array(spec.initial_weights(), dtype=float)
+    if a.get("plastic_w") is not None and len(a["plastic_w"]) and spec.plastic:
+        w[spec.plastic_indices()] = a["plastic_w"][0]  # the phase's weights at its first tick
+    return {"weights": w, "spike_i": a["spike_i"], "spike_t": a["spike_t"], "duration_s": float(t[-1] + (t[1] - t[0])),
+            "tick_t": t, "plastic_w": a.get("plastic_w")}
+
+
 def run_cost(folder: str | Path, backend: str | None = None, phases: list[str] | None = None) -> dict:
     """The metrics of every phase of a saved run (or of ``phases``), in ``backend``'s format
     (the run's own ``experiment.circuit_backend`` by default)."""
@@ -272,18 +297,8 @@ def run_cost(folder: str | Path, backend: str | None = None, phases: list[str] |
     for ph in phases or []:
         if ph not in named:
             raise CostError(f"{folder / 'config.json'}: experiment.phases has no phase {ph!r} (has {named})")
-    out = {}
-    for ph in phases or named:
-        a = _phase_arrays(folder / f"phase_{ph}.npz")
-        t = a["tick_t"]
-        if len(t) < 2:
-            raise CostError(f"{folder / f'phase_{ph}.npz'}: tick_t has {len(t)} ticks; no duration")
-        duration = float(t[-1] + (t[1] - t[0]))
-        w = np.array(spec.initial_weights(), dtype=float)
-        if a.get("plastic_w") is not None and len(a["plastic_w"]) and spec.plastic:
-            w[spec.plastic_indices()] = a["plastic_w"][0]  # the phase's weights at its first tick
-        out[ph] = phase_cost(spec, w, a["spike_i"], a["spike_t"], duration, backend, fp,
-                             tick_t=t, plastic_w=a.get("plastic_w"))
+    out = {ph: phase_cost(spec, **phase_inputs(folder, spec, ph), backend=backend, fixed_point=fp)
+           for ph in phases or named}
     return {"run": str(folder), "circuit": spec.name, "backend": backend, "phases": out}
 
 

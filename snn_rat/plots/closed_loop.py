@@ -341,6 +341,7 @@ def _memory_centre(run: Run, w_end, radius_m: float) -> tuple[float, float] | No
 
 
 def save_loop_figures(run: Run) -> list[Path]:
+    from .cost import has_cost, plot_cost
     from .spatial_loop import plot_localisation, plot_place_fields
 
     figs = {"trajectories": plot_trajectories, "raster": lambda r: plot_raster(r),
@@ -353,4 +354,6 @@ def save_loop_figures(run: Run) -> list[Path]:
     if any(p.get("pre", "").startswith("place") for p in run.config.get("circuit", {}).get("plastic", [])):
         figs["memory_map"] = lambda r: plot_memory_map(r).figure
         figs["test_phases"] = plot_test_phases
+    if has_cost(run):
+        figs["cost"] = plot_cost
     return save_all(run, figs)
