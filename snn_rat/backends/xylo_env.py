@@ -86,14 +86,20 @@ def make_env(env: Path | None = None, python: str | None = None) -> Path:
         return env
     python = python or sys.executable
     print(f"+ {python} -m venv {env}")
-    subprocess.run([python, "-m", "venv", str(env)], check=True)
+    out = subprocess.run([python, "-m", "venv", str(env)], capture_output=True, text=True)
+    if out.returncode != 0:
+        raise RuntimeError("%s -m venv failed (exit %d):\n%s" % (python, out.returncode,
+                                                            out.stderr.strip()[-2000:] or "no message"))
     pip = [str(env / "bin" / "python"), "-m", "pip", "install", "-q"]
     print("+ " + " ".join(pip + list(XYLO_REQUIREMENTS)))
     out = subprocess.run(pip + list(XYLO_REQUIREMENTS), capture_output=True, text=True)
     if out.returncode != 0:
         errors = [ln for ln in out.stderr.splitlines() if not ln.startswith("WARNING: Location")]
         raise RuntimeError("pip install failed (exit %d):\n%s" % (out.returncode, "\n".join(errors[-25:])))
-    install_samna_shim(env)
+    try:
+        install_samna_shim(env)
+    except subprocess.CalledProcessError as e:
+        raise RuntimeError(f"the side environment's interpreter does not run: {e}") from None
     py, why = xylo_python(env)
     if py is None:
         raise RuntimeError(why)
@@ -134,12 +140,12 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     try:
         env = make_env(Path(args.env) if args.env else None, args.python)
-    except RuntimeError as e:
+    except (RuntimeError, OSError, subprocess.TimeoutExpired) as e:
+        # what stops the build here (no venv module, no network or package index, no C++
+        # compiler for xylosim, no room): exit 2 with the reason, and the tests that need
+        # the environment skip
         print(f"xylo side environment: not made: {e}", file=sys.stderr)
         return 2
-    except subprocess.CalledProcessError as e:
-        print(f"xylo side environment: failed: {e}", file=sys.stderr)
-        return 1
     print(f"xylo side environment ready: {env}")
     return 0
 
