@@ -12,7 +12,11 @@ folder always gives the same tables:
 - per grid point, a table of the task's headline outcomes (every outcome when the task
   names none) with n, median, mean and the bootstrap 95% CI of the median, and a table of
   the paired phase comparisons of those outcomes (median difference, its CI, Wilcoxon p),
-  as ``sweep.json`` holds them (:mod:`.statistics`).
+  as ``sweep.json`` holds them (:mod:`.statistics`);
+- per grid point whose runs' summaries hold the cost report (``phases.<name>.cost``,
+  :mod:`snn_rat.analysis.cost`), a table of its metrics per phase: the median over the
+  complete runs (``sweep.json``) and their range, the smallest and largest value
+  (``results.csv``).
 
 A folder that is not a sweep, or a ``sweep.json`` that lacks a key, is refused naming
 the file and the key (:class:`ReportError`, exit 2).  So is a sweep that is not finished
@@ -37,6 +41,7 @@ from pathlib import Path
 from ..core.provenance import package_commit
 from ..results import atomic_write
 from .folder import LOCK, MARKER
+from .cost_table import cost_lines
 from .orchestrate import RESULTS_FILE
 from .statistics import SWEEP_FILE
 
@@ -327,6 +332,7 @@ def report_markdown(rec: SweepRecord, command: str) -> str:
     lines = head_lines(rec, command)
     for point in rec.info["points"]:
         lines += point_lines(rec.info, point)
+        lines += cost_lines(rec.rows, point)
     return "\n".join(lines).rstrip("\n") + "\n"
 
 
