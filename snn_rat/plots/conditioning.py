@@ -4,7 +4,7 @@ each phase, each the median over the seeds with the band between the 25th and 75
 percentiles.  One figure per design (an experiment of ``experiments/conditioning_*.toml``,
 and the instrumental variant of acquisition apart), a column per learning rule, from the
 runs of the sweep folders given (read as the table reads them,
-:func:`snn_rat.tasks.closed_loop.conditioning.collect`)::
+:func:`snn_rat.results.conditioning.collect`)::
 
     python -m snn_rat.plots.conditioning SWEEP_DIR [SWEEP_DIR ...] -o FOLDER
 
@@ -65,7 +65,7 @@ def _phase_spans(ax, run) -> list[tuple[str, float, float]]:
 def draw(name: str, by_rule: dict[str, list], out: Path) -> Path:
     """The figure of one design: a column per rule (``{rule: [runs]}``), weights above,
     avoidance rates below; written to ``out/<name>.png``."""
-    from ..tasks.closed_loop.conditioning import RULES
+    from ..results.conditioning import RULES
 
     rules = [r for r in RULES if by_rule.get(r)]
     fig, axes = plt.subplots(2, len(rules), figsize=(6.2 * len(rules), 6.0), squeeze=False, sharex="col")
@@ -103,7 +103,7 @@ def draw(name: str, by_rule: dict[str, list], out: Path) -> Path:
 
 def main(argv=None) -> int:
     from ..results.store import RunError
-    from ..tasks.closed_loop.conditioning import collect
+    from ..results.conditioning import collect
 
     prog = "python -m snn_rat.plots.conditioning"
     ap = argparse.ArgumentParser(prog=prog, description=__doc__.split("\n\n")[0])
