@@ -173,3 +173,37 @@ def test_xylosim_gives_brian2s_motor_spikes_on_a_recorded_test_phase(xylo_test_p
     m = xylo_test_phase["neurons"]["motion"]
     assert abs(m["ratio"] - 1) <= 0.05, m
     assert m["within_2ms"] >= 0.9, m
+
+
+@needs_xylo
+def test_the_xylo_backend_in_ticks_gives_the_recorded_sensor_spikes_and_the_replays_motor_spikes(
+        trained_test_phase, xylo_test_phase):
+    """The closed loop's ``xylo`` backend on the phase's recorded drives, tick by tick: its
+    host-side input neurons give exactly the recorded sensor spikes (Brian2's), and the
+    persistent XyloSim, fed one control period at a time, the one-shot replay's motion
+    spike count; it refuses learning."""
+    import sys
+    from pathlib import Path
+
+    from snn_rat.backends import make_backend
+    from snn_rat.model.circuit import load_circuit
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    from xylo_closed_loop import learned_weights, sensor_agreement
+
+    spec = load_circuit("associative")
+    run = trained_test_phase
+    share, n_ref, n_mine = sensor_agreement(run, spec, "test", learned_weights(run, spec, "test"))
+    assert share == 1.0 and n_ref == n_mine > 1000
+    from snn_rat.backends.replay import recorded_drives, replay
+
+    p = run.phase("test")
+    tick_s = float(np.asarray(p.t)[1] - np.asarray(p.t)[0])
+    from snn_rat.export.nir import roundtrip
+
+    backend = make_backend("xylo", spec, tick_period_s=tick_s, graph=roundtrip(spec))
+    spikes, _ = replay(backend, recorded_drives(run, "test", spec, backend.dt_s), tick_s, False,
+                       learned_weights(run, spec, "test"))
+    assert int(np.sum(spikes.i == spec.names.index("motion"))) == xylo_test_phase["neurons"]["motion"]["xylo"]
+    with pytest.raises(ValueError, match="no on-chip learning"):
+        backend.reset(learning=True)

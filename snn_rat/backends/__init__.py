@@ -17,7 +17,8 @@ importing brian2); ``fixed_point`` (:mod:`snn_rat.backends.fixed_point`: the cir
 NIR file in a neuromorphic chip's integer arithmetic, learning included, its format the
 experiment's ``[fixed_point]`` table, :class:`FixedPointFormat`); ``loihi2``
 (:mod:`snn_rat.backends.loihi2`: the same in the arithmetic of Lava's fixed-point
-process models).  An experiment names one with ``circuit_backend``; ``fixed_point`` with
+process models); ``xylo`` (:mod:`snn_rat.backends.xylo_loop`: the frozen circuit on
+SynSense's ``XyloSim`` in its side environment, frozen phases only).  An experiment names one with ``circuit_backend``; ``fixed_point`` with
 ``fixed_point.preset = "loihi2"`` is the ``loihi2`` backend.  Adding a backend is one
 module here and one line in :data:`BACKENDS`; nothing outside this package imports a
 backend's module (``tests/test_architecture.py``).
@@ -40,7 +41,8 @@ from ..core.registry import load_entry
 
 BACKENDS = {"brian2": "snn_rat.backends.brian2:Brian2Backend",
             "fixed_point": "snn_rat.backends.fixed_point:FixedPointBackend",
-            "loihi2": "snn_rat.backends.loihi2:Loihi2Backend"}
+            "loihi2": "snn_rat.backends.loihi2:Loihi2Backend",
+            "xylo": "snn_rat.backends.xylo_loop:XyloBackend"}
 # backends built from the circuit's NIR file (graph=), with a format (fmt=) and a seed
 FROM_NIR = ("fixed_point", "loihi2")
 # backend modules to import in a process's main thread before a run in another thread

@@ -130,6 +130,57 @@ def run_bridge(spec: dict[str, np.ndarray], raster: np.ndarray, env: Path | None
                     "rockpool_version": str(f["rockpool_version"])}
 
 
+class XyloProcess:
+    """A persistent ``XyloSim`` in the side environment (``xylo_bridge --serve``), for the
+    closed loop: :meth:`load` a specification (a fresh simulator from rest), :meth:`run` a
+    raster ``(n_steps, n_in)`` on from its state (the hidden neurons' spikes back),
+    :meth:`close`."""
+
+    def __init__(self, env: Path | None = None):
+        py, why = xylo_python(env)
+        if py is None:
+            raise RuntimeError(why)
+        self._tmp = tempfile.TemporaryDirectory()
+        tmp = Path(self._tmp.name)
+        (tmp / "path").mkdir()
+        (tmp / "path" / "snn_rat").symlink_to(PACKAGE_DIR, target_is_directory=True)
+        envvars = {**os.environ, "PYTHONPATH": str(tmp / "path"), "PYTHONNOUSERSITE": "1"}
+        envvars.pop("PYTHONHOME", None)
+        self._proc = subprocess.Popen([py, "-m", "snn_rat.backends.xylo_bridge", "--serve"], stdin=subprocess.PIPE,
+                                      stdout=subprocess.PIPE, env=envvars, cwd=tmp)
+
+    def _answer(self) -> bytes:
+        line = self._proc.stdout.readline()
+        if not line:
+            raise RuntimeError(f"the Xylo bridge ended (exit {self._proc.wait()})")
+        return line
+
+    def load(self, spec: dict) -> None:
+        path = Path(self._tmp.name) / "spec.npz"
+        np.savez(path, **{f"spec/{k}": np.asarray(v) for k, v in spec.items()})
+        self._proc.stdin.write(f"load {path}\n".encode())
+        self._proc.stdin.flush()
+        if self._answer().strip() != b"ok":
+            raise RuntimeError("the Xylo bridge did not load the specification")
+
+    def run(self, raster: np.ndarray) -> np.ndarray:
+        r = np.ascontiguousarray(raster, dtype="<i8")
+        self._proc.stdin.write(f"run {r.shape[0]} {r.shape[1]}\n".encode() + r.tobytes())
+        self._proc.stdin.flush()
+        n, h = (int(x) for x in self._answer().split())
+        return np.frombuffer(self._proc.stdout.read(8 * n * h), dtype="<i8").reshape(n, h)
+
+    def close(self) -> None:
+        if self._proc.poll() is None:
+            try:
+                self._proc.stdin.write(b"quit\n")
+                self._proc.stdin.close()
+                self._proc.wait(timeout=10)
+            except (OSError, subprocess.TimeoutExpired):
+                self._proc.kill()
+        self._tmp.cleanup()
+
+
 def main(argv=None) -> int:
     import argparse
 
