@@ -36,9 +36,12 @@ def learned_weights(run, spec, phase: str) -> np.ndarray:
     return w
 
 
-def sensor_agreement(run, spec, phase: str, weights: np.ndarray) -> float:
+def sensor_agreement(run, spec, phase: str, weights: np.ndarray, brian2: bool = False) -> tuple:
     """Open loop: the share of the recorded input-neuron spikes (neuron and step) that the
-    ``xylo`` backend's host-side input neurons produce on the phase's recorded drives."""
+    ``xylo`` backend's host-side input neurons produce on the phase's recorded drives, the
+    two counts, and (``brian2``) the share of the host's that Brian2's own replay of the
+    same drives produces (the drives are rebuilt from float32 rates, so a crossing within
+    that rounding of a step can move: a replay can differ from the recording, alike for both)."""
     from snn_rat.backends import make_backend
     from snn_rat.backends.replay import recorded_drives, replay
     from snn_rat.export.nir import roundtrip
@@ -55,7 +58,12 @@ def sensor_agreement(run, spec, phase: str, weights: np.ndarray) -> float:
 
     ref = keyed(np.asarray(p["spike_i"]), np.asarray(p["spike_t"]))
     mine = keyed(spikes.i, spikes.t)
-    return len(ref & mine) / max(len(ref), 1), len(ref), len(mine)
+    out = (len(ref & mine) / max(len(ref), 1), len(ref), len(mine))
+    if brian2:
+        b2, _ = replay(make_backend("brian2", spec), recorded_drives(run, phase, spec, backend.dt_s), tick_s, False,
+                       weights)
+        out += (len(keyed(b2.i, b2.t) & mine) / max(len(mine), 1),)
+    return out
 
 
 def closed_loop(run_dir: str | Path, phase: str = "test") -> dict:
@@ -72,7 +80,7 @@ def closed_loop(run_dir: str | Path, phase: str = "test") -> dict:
     loop, files = make_loop(exp, seed)
     spec = files.circuit
     weights = learned_weights(run, spec, phase)
-    share, n_ref, n_mine = sensor_agreement(run, spec, phase, weights)
+    share, n_ref, n_mine, b2_share = sensor_agreement(run, spec, phase, weights, brian2=True)
     ph = exp.phases[phase]
     t0 = time.perf_counter()
     try:
@@ -85,7 +93,7 @@ def closed_loop(run_dir: str | Path, phase: str = "test") -> dict:
     names = list(spec.names)
     motor = int(np.sum(np.asarray(rec.spike_i) == names.index("motion")))
     return {"run": str(run_dir), "seed": seed, "phase": phase, "sensor_share": share, "sensor_ref": n_ref,
-            "sensor_mine": n_mine, "xylo_entries": int(mine["red_zone_entries"]),
+            "sensor_mine": n_mine, "sensor_brian2": b2_share, "xylo_entries": int(mine["red_zone_entries"]),
             "brian2_entries": int(summary[phase]["red_zone_entries"]),
             "control_entries": int(summary["control"]["red_zone_entries"]), "wall_s": wall,
             "robot_s": float(ph.duration_s), "motion_spikes": motor,
@@ -103,11 +111,13 @@ def main(argv=None) -> int:
     results = [closed_loop(r, args.phase) for r in args.runs]
     lines = [f"Made by `python benchmarks/xylo_closed_loop.py {' '.join(args.runs)} --phase {args.phase}` "
              f"at commit `{commit()}`.", "",
-             f"| run | recorded sensor spikes reproduced (open loop) | {args.phase} entries, XyloSim in the loop | "
+             f"| run | recorded sensor spikes reproduced (open loop; recorded / host) | host's spikes in Brian2's "
+             f"replay of the same drives | {args.phase} entries, XyloSim in the loop | "
              f"{args.phase} entries, Brian2 (recorded) | control entries, Brian2 (recorded) | <= control / 4 | "
-             "motion spikes, XyloSim / Brian2 | robot s | wall s |", "|---|---|---|---|---|---|---|---|---|"]
+             "motion spikes, XyloSim / Brian2 | robot s | wall s |", "|---|---|---|---|---|---|---|---|---|---|"]
     for r in results:
         lines.append(f"| {Path(r['run']).name} | {r['sensor_share']:.4f} ({r['sensor_ref']} / {r['sensor_mine']}) | "
+                     f"{r['sensor_brian2']:.4f} | "
                      f"{r['xylo_entries']} | {r['brian2_entries']} | {r['control_entries']} | "
                      f"{'yes' if 4 * r['xylo_entries'] <= r['control_entries'] else 'no'} | "
                      f"{r['motion_spikes']} / {r['brian2_motion_spikes']} | {r['robot_s']:g} | "
