@@ -170,12 +170,15 @@ def extinction_run(seed, first, last, rule="error"):
     events = [{"phase": "extinction", "t": 10.0 + i, "cause": "color"} for i in range(first)]
     events += [{"phase": "extinction", "t": 170.0 + i, "cause": "color"} for i in range(last)]
     events += [{"phase": "extinction_control", "t": t, "cause": "color"} for t in (1.0, 2.0, 200.0, 201.0)]
-    test = {"duration_s": 60.0, "scored_from_s": 0.0, "avoidances_total": 3, "avoidances": {"color": 1, "place": 2}}
+    test = {"duration_s": 60.0, "scored_from_s": 0.0, "avoidances_total": 3, "avoidances": {"color": 1, "place": 2},
+            "plastic_weights_end": {"color_red->avoid": 0.3}}
     run.summary["phases"].update({
         "acquisition": {"plastic_weights_end": {"color_red->avoid": 0.8}},
         "extinction": {"duration_s": 240.0, "scored_from_s": 0.0, "plastic_weights_end": {"color_red->avoid": 0.3}},
-        "extinction_control": {"duration_s": 240.0, "scored_from_s": 0.0},
-        "test_renewal": test, "test_extinguished": dict(test, avoidances={"color": 0, "place": 1})})
+        "extinction_control": {"duration_s": 240.0, "scored_from_s": 0.0,
+                               "plastic_weights_end": {"color_red->avoid": 0.8}},
+        "test_renewal": test, "test_after_pause": test,
+        "test_extinguished": dict(test, avoidances={"color": 0, "place": 1})})
     run.events = events
     return run
 
@@ -193,5 +196,12 @@ def test_extinction_is_read_against_its_frozen_control_and_its_fade_seed_by_seed
     assert "| error-driven | 0 | 6.00 / 0.00 | 1.50 / 1.50 | 0.00 | 0.800 / 0.300 | 1 + 2 | 0 + 1 |" in lines
     summary = [ln for ln in lines if ln.startswith("| error-driven | 10 of 10 |")]
     assert len(summary) == 1 and summary[0].endswith("| 10 |")     # every seed's fade <= 1/2
+    # read in the weights: red's fell (0.3 at the end of extinction, 0.8 at the end of its control)
+    w = cond.effect(ext, runs, "weight")
+    assert w["verdict"] == "shown" and w["paired"].median_difference == pytest.approx(-0.5)
+    assert ext.cue == "color_red" and next(ph for ph in cond.PHENOMENA if ph.name == "blocking").cue == "color_blue"
+    table = cond.weight_table({("conditioning_extinction", False, "error"): runs})
+    row = next(ln for ln in table if ln.startswith("| extinction |"))
+    assert "**shown**: 0.300 vs 0.800; difference -0.500" in row and row.count("not run") == 1    # Oja's cell
     none = cond.extinction_rows({("conditioning_extinction", False, "oja"): {0: extinction_run(0, 0, 3, "oja")}})
     assert any("no seed avoided in the first third" in ln for ln in none)

@@ -25,7 +25,10 @@ The effect is the paired difference (design minus control, seed by seed): its me
 bootstrap 95% interval of the median and the Wilcoxon signed-rank p
 (:func:`snn_rat.analysis.stats.paired`); **shown** when the interval excludes 0 on the
 side the rat result predicts and p < 0.05, **opposite** when it excludes 0 on the other
-side and p < 0.05, **not shown** otherwise.
+side and p < 0.05, **not shown** otherwise.  The same designs are read again in the
+weights (:func:`weight_table`): the design's cue weight onto ``avoid`` at the two phases,
+the same statistics and verdicts, so that what a rule learned shows where a behaviour at
+its floor or ceiling cannot.
 """
 
 from __future__ import annotations
@@ -57,6 +60,12 @@ class Phenomenon:
     sign: int
     rat: str
     instrumental: bool = False
+
+    @property
+    def cue(self) -> str:
+        """The cue whose association the design is about: blue where the design's phase
+        tests blue, else red."""
+        return "color_blue" if "blue" in self.design else "color_red"
 
 
 PHENOMENA = (
@@ -119,30 +128,44 @@ def verdict(lo: float, hi: float, p: float, sign: int) -> str:
     return "not shown"
 
 
-def effect(ph: Phenomenon, runs: dict) -> dict | None:
-    """The phenomenon's numbers for one rule's runs (``{seed: run}``), or None without runs."""
+def weight_at(run, phase: str, cue: str) -> float:
+    """The weight from ``cue`` onto ``avoid`` at the end of ``phase`` (``PHASE:third``: of
+    the whole phase): a test phase's is the weight it was tested with."""
+    return float(run.summary["phases"][phase.partition(":")[0]]["plastic_weights_end"][f"{cue}->avoid"])
+
+
+def effect(ph: Phenomenon, runs: dict, measure: str = "avoidances") -> dict | None:
+    """The phenomenon's numbers for one rule's runs (``{seed: run}``), or None without runs:
+    by the avoidances per minute (``measure = "avoidances"``, the behaviour) or by the
+    design's cue weight onto ``avoid`` (``"weight"``: what the rule learned, read at the
+    same two phases)."""
     from ...analysis.stats import describe, paired
     from ...core.seeding import rng
 
     if not runs:
         return None
     seeds = sorted(runs)
-    a = np.array([per_minute(runs[s], ph.design, ph.count) for s in seeds])
-    b = np.array([per_minute(runs[s], ph.control, ph.count) for s in seeds])
-    stream = f"conditioning/{ph.name}/{rule_of(runs[seeds[0]])}"
+    if measure == "weight":
+        a = np.array([weight_at(runs[s], ph.design, ph.cue) for s in seeds])
+        b = np.array([weight_at(runs[s], ph.control, ph.cue) for s in seeds])
+    else:
+        a = np.array([per_minute(runs[s], ph.design, ph.count) for s in seeds])
+        b = np.array([per_minute(runs[s], ph.control, ph.count) for s in seeds])
+    stream = f"conditioning/{ph.name}/{rule_of(runs[seeds[0]])}" + ("/weight" if measure == "weight" else "")
     d = paired(a, b, rng(0, stream + "/paired"))
     return {"seeds": seeds, "design": describe(a, rng(0, stream + "/design")),
             "control": describe(b, rng(0, stream + "/control")), "paired": d,
             "verdict": verdict(d.ci_low, d.ci_high, d.wilcoxon_p, ph.sign)}
 
 
-def _cell(e: dict | None) -> str:
+def _cell(e: dict | None, fmt: str = "{:.2f}") -> str:
     if e is None:
         return "not run"
     d, a, b = e["paired"], e["design"], e["control"]
+    f, sf = fmt.format, fmt.replace("{:", "{:+").format
     partial = f"**partial: {len(e['seeds'])} of {SEEDS} seeds**; " if len(e["seeds"]) < SEEDS else ""
-    return (f"{partial}**{e['verdict']}**: {a.median:.2f} vs {b.median:.2f}; difference {d.median_difference:+.2f} "
-            f"[{d.ci_low:+.2f}, {d.ci_high:+.2f}], p = {d.wilcoxon_p:.3g} (seeds {_seeds(e['seeds'])})")
+    return (f"{partial}**{e['verdict']}**: {f(a.median)} vs {f(b.median)}; difference {sf(d.median_difference)} "
+            f"[{sf(d.ci_low)}, {sf(d.ci_high)}], p = {d.wilcoxon_p:.3g} (seeds {_seeds(e['seeds'])})")
 
 
 def _seeds(seeds: list[int]) -> str:
@@ -159,6 +182,21 @@ def table(found: dict) -> list[str]:
         which = "colour-caused" if ph.count == "color" else "all"
         lines.append(f"| {ph.name} | {ph.rat} | {which}: `{ph.design}` vs `{ph.control}` "
                      f"(`{ph.experiment}`) | " + " | ".join(cells) + " |")
+    return lines
+
+
+def weight_table(found: dict) -> list[str]:
+    """The same designs read in the weights: per phenomenon, the design's cue weight onto
+    ``avoid`` at the design's phase against the control's, the same statistics and
+    verdict rule as the behaviour's."""
+    lines = ["| phenomenon | cue weight onto `avoid`: design vs control | "
+             + " | ".join(f"{RULES[r]} rule" for r in RULES) + " |",
+             "|---|---|" + "---|" * len(RULES)]
+    for ph in PHENOMENA:
+        cells = [_cell(effect(ph, found.get((ph.experiment, ph.instrumental, r), {}), "weight"), "{:.3f}")
+                 for r in RULES]
+        lines.append(f"| {ph.name} | `{ph.cue}`: end of `{ph.design.partition(':')[0]}` vs end of "
+                     f"`{ph.control.partition(':')[0]}` | " + " | ".join(cells) + " |")
     return lines
 
 
@@ -282,6 +320,11 @@ def document(found: dict, command: str) -> list[str]:
             "avoidances per minute, the paired difference's median with its bootstrap 95% interval, and the "
             "Wilcoxon signed-rank p; a design with no runs is *not run*.", ""]
     return (head + table(found) + ["", "## Acquisition, seed by seed", ""] + acquisition_rows(found)
+            + ["", "## The same designs read in the learned weights", "",
+               "What each rule learned, apart from whether the robot's behaviour shows it: the design's cue "
+               "weight onto `avoid` where the behaviour is compared (a weight can differ while the behaviour "
+               "cannot, below the threshold of `avoid` or above the weight at which every cue spike fires it).", ""]
+            + weight_table(found)
             + ["", "## Extinction, seed by seed", ""] + extinction_rows(found)
             + ["", "## The bumps of every phase", ""] + bump_table(found))
 
