@@ -4,6 +4,7 @@ the table command's measures and verdicts on runs."""
 
 import glob
 import json
+import re
 import shutil
 from pathlib import Path
 from types import SimpleNamespace
@@ -152,6 +153,9 @@ def test_the_command_reads_real_runs_and_refuses_what_it_must(tmp_path, capsys):
     text = readme.read_text()
     assert text.startswith("# top\n") and text.endswith("## after\n") and "old" not in text
     assert "| acquisition (Pavlovian) | not run | " in text and "(partial: 1 of 10 seeds)" in text
+    row = next(ln for ln in text.splitlines() if ln.startswith("| acquisition (Pavlovian) |"))
+    verdict = "(shown|not shown|opposite)"
+    assert re.search(rf"\| {verdict}; {verdict} \(partial: 1 of 10 seeds\) \|$", row), row   # behaviour; weights
     readme.write_text("# no block\n")
     assert cond.main([str(folder), "--readme", str(readme)]) == 2
     assert readme.read_text() == "# no block\n"

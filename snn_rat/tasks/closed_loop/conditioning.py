@@ -276,21 +276,24 @@ README_END = "<!-- end of the conditioning table -->"
 
 
 def verdicts(found: dict, command: str) -> list[str]:
-    """The short table for the README: each phenomenon's verdict per rule, with its seeds."""
+    """The short table for the README: each phenomenon's verdict per rule, in the behaviour
+    and in the learned weights, with its seeds."""
     from ...core.provenance import package_commit
 
     at = package_commit()
     lines = [README_BEGIN, "", f"Made by `{command}`" + (f" at commit {at}" if at else "")
-             + "; the numbers behind each verdict: `docs/results/conditioning.md`.", "",
-             "| phenomenon (rats show it) | " + " | ".join(f"{RULES[r]} rule" for r in RULES) + " |",
-             "|---|" + "---|" * len(RULES)]
+             + "; the numbers behind each verdict: `docs/results/conditioning.md`.  Each cell: the verdict in "
+             "the robot's avoidances, then in the cue's learned weight onto `avoid`.", "",
+             "| phenomenon (rats show it) | " + " | ".join(f"{RULES[r]} rule: behaviour; weights" for r in RULES)
+             + " |", "|---|" + "---|" * len(RULES)]
     for ph in PHENOMENA:
         cells = []
         for r in RULES:
-            e = effect(ph, found.get((ph.experiment, ph.instrumental, r), {}))
+            runs = found.get((ph.experiment, ph.instrumental, r), {})
+            e, w = effect(ph, runs), effect(ph, runs, "weight")
             n = 0 if e is None else len(e["seeds"])
-            cells.append("not run" if e is None else
-                         f"{e['verdict']} ({n} seeds)" if n >= SEEDS else f"{e['verdict']} (partial: {n} of {SEEDS} seeds)")
+            seeds = f"{n} seeds" if n >= SEEDS else f"partial: {n} of {SEEDS} seeds"
+            cells.append("not run" if e is None else f"{e['verdict']}; {w['verdict']} ({seeds})")
         lines.append(f"| {ph.name} | " + " | ".join(cells) + " |")
     return lines + ["", README_END]
 
