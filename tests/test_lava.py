@@ -124,4 +124,5 @@ def test_preset_and_lava_agree_step_for_step_on_the_error_rule(tmp_path):
     w_mine, w_lava = mine["weights"]["cs_to_cr"], lava["weights"]["cs_to_cr"]
     assert np.array_equal(w_lava, w_mine)
     w = w_mine[:, 0, 0]
-    assert w[999] > 2 * w[0] and w[3999] < w[0] and w[5999] > w[3999]     # learned, unlearned, learned again
+    # the teacher in seconds 0 and 4: learned, unlearned, learned again, unlearned again
+    assert w[999] > 2 * w[0] and w[3999] < w[0] and w[4999] > w[3999] + 20 and w[5999] < w[4999]
