@@ -29,32 +29,23 @@ from pathlib import Path
 
 import numpy as np
 
+from ..core.side_env import PACKAGE_DIR, env_dir, importing_python
+
 NEUROBENCH_REQUIREMENTS = ("torch==2.13.0", "neurobench==2.3.0", "snntorch==1.0.0", "nir==1.0.8")
-PACKAGE_DIR = Path(__file__).resolve().parents[1]          # .../snn_rat
 IMPORT_CHECK = "import neurobench.metrics.static, neurobench.metrics.workload, neurobench.models, snntorch, nir"
 
 
 def default_env_dir() -> Path:
     """``$SNN_RAT_NEUROBENCH_ENV``, else ``.venv-neurobench`` in the project checkout (or
     the current directory when the package is installed elsewhere)."""
-    if os.environ.get("SNN_RAT_NEUROBENCH_ENV"):
-        return Path(os.environ["SNN_RAT_NEUROBENCH_ENV"])
-    root = PACKAGE_DIR.parent
-    return (root if (root / "pyproject.toml").exists() else Path.cwd()) / ".venv-neurobench"
+    return env_dir("SNN_RAT_NEUROBENCH_ENV", ".venv-neurobench")
 
 
 def neurobench_python(env: Path | None = None) -> tuple[str | None, str]:
     """The side environment's interpreter if NeuroBench's metrics import there, else
     ``None`` and why."""
-    env = Path(env or default_env_dir()).absolute()
-    py = env / "bin" / "python"
-    if not py.exists():
-        return None, f"no NeuroBench side environment at {env} (make it with: python -m snn_rat.analysis.neurobench_env)"
-    out = subprocess.run([str(py), "-c", IMPORT_CHECK], capture_output=True, text=True, timeout=600)
-    if out.returncode != 0:
-        last = (out.stderr.strip().splitlines() or ["no message"])[-1]
-        return None, f"{py}: neurobench's metrics do not import ({last})"
-    return str(py), "ok"
+    return importing_python(Path(env or default_env_dir()).absolute(), IMPORT_CHECK, "NeuroBench",
+                            "snn_rat.analysis.neurobench_env", "neurobench's metrics")
 
 
 def make_env(env: Path | None = None, python: str | None = None) -> Path:

@@ -28,17 +28,15 @@ from pathlib import Path
 
 import numpy as np
 
+from ..core.side_env import PACKAGE_DIR, env_dir, importing_python
+
 LAVA_REQUIREMENTS = ("lava-nc==0.10.0", "nir==1.0.8")
-PACKAGE_DIR = Path(__file__).resolve().parents[1]          # .../snn_rat
 
 
 def default_env_dir() -> Path:
     """``$SNN_RAT_LAVA_ENV``, else ``.venv-lava`` in the project checkout (or the current
     directory when the package is installed elsewhere)."""
-    if os.environ.get("SNN_RAT_LAVA_ENV"):
-        return Path(os.environ["SNN_RAT_LAVA_ENV"])
-    root = PACKAGE_DIR.parent
-    return (root if (root / "pyproject.toml").exists() else Path.cwd()) / ".venv-lava"
+    return env_dir("SNN_RAT_LAVA_ENV", ".venv-lava")
 
 
 def find_python310() -> str | None:
@@ -62,17 +60,11 @@ def find_python310() -> str | None:
 def lava_python(env: Path | None = None) -> tuple[str | None, str]:
     """The side environment's interpreter if Lava imports there, else ``None`` and why."""
     env = Path(env or default_env_dir()).resolve()
-    py = env / "bin" / "python"
-    if not py.exists():
-        why = f"no Lava side environment at {env} (make it with: python -m snn_rat.backends.lava_env)"
-        if find_python310() is None:
-            why += "; no Python 3.10 interpreter here, which lava-nc 0.10 requires"
-        return None, why
-    out = subprocess.run([str(py), "-c", "import lava.magma, nir"], capture_output=True, text=True, timeout=300)
-    if out.returncode != 0:
-        last = (out.stderr.strip().splitlines() or ["no message"])[-1]
-        return None, f"{py}: lava-nc does not import ({last})"
-    return str(py), "ok"
+    py, why = importing_python(env, "import lava.magma, nir", "Lava", "snn_rat.backends.lava_env", "lava-nc",
+                               timeout_s=300)
+    if py is None and not (env / "bin" / "python").exists() and find_python310() is None:
+        why += "; no Python 3.10 interpreter here, which lava-nc 0.10 requires"
+    return py, why
 
 
 def make_env(env: Path | None = None, python: str | None = None) -> Path:

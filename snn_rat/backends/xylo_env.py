@@ -31,8 +31,9 @@ from pathlib import Path
 
 import numpy as np
 
+from ..core.side_env import PACKAGE_DIR, env_dir, importing_python
+
 XYLO_REQUIREMENTS = ("rockpool==3.1.0", "xylosim==0.1.3", "numpy<2.4", "scipy", "bitstruct", "packaging")
-PACKAGE_DIR = Path(__file__).resolve().parents[1]          # .../snn_rat
 SHIM = Path(__file__).resolve().parent / "xylo_shim" / "samna.py"
 IMPORT_CHECK = "import xylosim.v2; from rockpool.devices.xylo.syns61201 import XyloSim; XyloSim.from_specification"
 
@@ -40,23 +41,13 @@ IMPORT_CHECK = "import xylosim.v2; from rockpool.devices.xylo.syns61201 import X
 def default_env_dir() -> Path:
     """``$SNN_RAT_XYLO_ENV``, else ``.venv-xylo`` in the project checkout (or the current
     directory when the package is installed elsewhere)."""
-    if os.environ.get("SNN_RAT_XYLO_ENV"):
-        return Path(os.environ["SNN_RAT_XYLO_ENV"])
-    root = PACKAGE_DIR.parent
-    return (root if (root / "pyproject.toml").exists() else Path.cwd()) / ".venv-xylo"
+    return env_dir("SNN_RAT_XYLO_ENV", ".venv-xylo")
 
 
 def xylo_python(env: Path | None = None) -> tuple[str | None, str]:
     """The side environment's interpreter if ``XyloSim`` imports there, else ``None`` and why."""
-    env = Path(env or default_env_dir()).absolute()
-    py = env / "bin" / "python"
-    if not py.exists():
-        return None, f"no Xylo side environment at {env} (make it with: python -m snn_rat.backends.xylo_env)"
-    out = subprocess.run([str(py), "-c", IMPORT_CHECK], capture_output=True, text=True, timeout=600)
-    if out.returncode != 0:
-        last = (out.stderr.strip().splitlines() or ["no message"])[-1]
-        return None, f"{py}: rockpool's XyloSim does not import ({last})"
-    return str(py), "ok"
+    return importing_python(Path(env or default_env_dir()).absolute(), IMPORT_CHECK, "Xylo",
+                            "snn_rat.backends.xylo_env", "rockpool's XyloSim")
 
 
 def install_samna_shim(env: Path) -> Path:
