@@ -1,7 +1,7 @@
 """Wall time of a whole sweep on each physics world: MuJoCo against pybullet, per backend.
 
 Run: ``python benchmarks/world_sweep.py [--seeds 0-19] [--workers 2] [--backends brian2,fixed_point]
-[--keep DIR]``.
+[--keep DIR] [--out FILE.md]``.
 
 For each backend in turn, a fresh ``snn-rat sweep`` of the default experiment
 (``experiments/associative_learning.toml`` at its full length: 720 s of robot time a seed)
@@ -15,7 +15,8 @@ sweep, and the ratio ``mujoco / pybullet`` per backend.
 
 ``--keep DIR`` keeps the sweep folders (``DIR/<backend>_<world>``: their ``sweep.json``
 hold each world's medians and 95% intervals over the seeds); without it they go to a
-temporary folder.  A measurement, not a test: quote it with the machine, and compare only
+temporary folder; ``--out`` also writes what is printed, headed by the command and the
+commit.  A measurement, not a test: quote it with the machine, and compare only
 figures from one run of this script (machines of one kind differ up to 2.5x between days).
 """
 
@@ -29,6 +30,8 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+
+from report import Tee, check_new, write_markdown
 
 WORLDS = ("pybullet", "mujoco")
 
@@ -64,16 +67,19 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--backends", default="brian2,fixed_point")
     ap.add_argument("--keep", type=Path, help="keep the sweep folders under this folder (must not exist)")
+    ap.add_argument("--out", type=Path, help="also write what is printed to this Markdown file (must not exist)")
     args = ap.parse_args()
+    check_new(args.out)
+    say = Tee()
     backends = args.backends.split(",")
     if args.keep is not None and args.keep.exists():
         sys.exit(f"world_sweep: {args.keep} exists; give a new folder, nothing there is overwritten")
     seeds = n_seeds(args.seeds)
     robot_s = 720.0 * seeds
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}; "
+    say(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}; "
           f"load average {load:.2f} at the start")
-    print(f"the default experiment, {seeds} seeds ({robot_s:g} s of robot time a sweep), "
+    say(f"the default experiment, {seeds} seeds ({robot_s:g} s of robot time a sweep), "
           f"{args.workers} workers, record_sensors=false")
     with tempfile.TemporaryDirectory() as tmp:
         root = args.keep if args.keep is not None else Path(tmp)
@@ -87,11 +93,13 @@ def main() -> None:
             for world in WORLDS:
                 wall = timed(sweep_cmd(root / f"{backend}_{world}", args.seeds, args.workers, backend, world))
                 walls[backend, world] = wall
-                print(f"  {backend:12s} {world:9s} {wall:7.1f} s wall, {robot_s / wall:5.1f}x real time "
-                      f"over the sweep", flush=True)
-        print("\nmujoco / pybullet wall time:")
+                say(f"  {backend:12s} {world:9s} {wall:7.1f} s wall, {robot_s / wall:5.1f}x real time "
+                    f"over the sweep")
+        say("\nmujoco / pybullet wall time:")
         for backend in backends:
-            print(f"  {backend:12s} {walls[backend, 'mujoco'] / walls[backend, 'pybullet']:.2f}")
+            say(f"  {backend:12s} {walls[backend, 'mujoco'] / walls[backend, 'pybullet']:.2f}")
+    if args.out is not None:
+        write_markdown(args.out, "A whole sweep's wall time on each physics world", say.lines)
 
 
 if __name__ == "__main__":

@@ -113,6 +113,12 @@ def _start(out: Path, *extra: str, address: str = "127.0.0.1:0") -> tuple[subpro
     raise AssertionError(f"no live address printed: {proc.wait()} {proc.stderr.read()}")
 
 
+def _publisher_rss_kb(out: str) -> int:
+    """The publisher process's peak RSS, from the run's last line about the stream."""
+    line = next(ln for ln in out.splitlines() if "publisher peak RSS" in ln)
+    return int(float(line.split("publisher peak RSS ")[1].split()[0]) * 1024)
+
+
 def _wait(cond, timeout: float = 20.0) -> None:
     deadline = time.time() + timeout
     while not cond():
@@ -192,9 +198,9 @@ def test_a_client_that_stops_reading_costs_no_memory_and_its_losses_are_said(tmp
     latched topics and the ticks from then on."""
     long = _sets("phases.training.duration_s=40", "phases.test.duration_s=2", "phases.control.duration_s=2")
     proc, port = _start(tmp_path / "idle", *long)
-    _, err = proc.communicate(timeout=600)
+    out, err = proc.communicate(timeout=600)
     assert proc.returncode == 0, err
-    idle_rss = int(err.split("peak_rss_kb")[1].split()[0])
+    idle_rss = int(err.split("peak_rss_kb")[1].split()[0]) + _publisher_rss_kb(out)
 
     proc, port = _start(tmp_path / "stall", *long)
     slow = Client(port, stall_s=10.0)
@@ -205,8 +211,8 @@ def test_a_client_that_stops_reading_costs_no_memory_and_its_losses_are_said(tmp
     for c in (slow, watch, late):
         c.thread.join(timeout=30)
     assert proc.returncode == 0, err
-    rss = int(err.split("peak_rss_kb")[1].split()[0])
-    assert rss - idle_rss < 50_000, (rss, idle_rss)
+    rss = int(err.split("peak_rss_kb")[1].split()[0]) + _publisher_rss_kb(out)
+    assert rss - idle_rss < 50_000, (rss, idle_rss)  # the run's two processes, the world's aside
     line = next(ln for ln in out.splitlines() if "dropped for slow clients" in ln)
     sent = int(line.split("clients, ")[1].split()[0])
     dropped = int(line.split("messages sent, ")[1].split()[0])
@@ -224,35 +230,53 @@ def test_a_client_that_stops_reading_costs_no_memory_and_its_losses_are_said(tmp
     _arrays_equal(tmp_path / "idle", tmp_path / "stall")
 
 
+def _server(budget_bytes: int | None = None):
+    """The publisher's server on its own, in this process: it and the queue its pump reads."""
+    from collections import deque
+
+    from snn_rat.export.live import channels
+    from snn_rat.export.live_server import LiveServer
+
+    queue: deque = deque()
+
+    def pump():
+        out = []
+        while queue:
+            out.append(queue.popleft())
+        return out
+
+    kw = {} if budget_bytes is None else {"budget_bytes": budget_bytes}
+    return LiveServer(channels(), pump=pump, **kw).start("127.0.0.1", 0), queue
+
+
 @needs_live
 def test_a_full_queue_drops_its_oldest_and_counts_them():
     """A client that reads nothing while 3000 messages of 1 kB are published: its queue
     never holds more than its budget, and sent + dropped is every message, the last
     ones the ones it got."""
-    from snn_rat.export.live import start_live
+    from snn_rat.export.live import TOPICS
 
-    live = start_live("127.0.0.1:0", budget_bytes=100_000)
+    server, queue = _server(budget_bytes=100_000)
     try:
-        slow = Client(live.server.port, stall_s=3.0)
-        _wait(lambda: live.server.subscribed)
-        cid = live.ids["/odometry/truth"]
-        live.ready.append((cid, 0, b"first"))
+        slow = Client(server.port, stall_s=3.0)
+        _wait(lambda: server.subscribed)
+        cid = list(TOPICS).index("/odometry/truth") + 1
+        queue.append((cid, 0, b"first"))
         _wait(lambda: slow.messages)  # it reads this one, then nothing for 3 s
         peak = 0
         for i in range(1, 3001):
-            live.ready.append((cid, i, bytes(1000)))
+            queue.append((cid, i, bytes(1000)))
             if i % 100 == 0:
                 time.sleep(0.005)
-                peak = max(peak, max((c.bytes for c in live.server.clients), default=0))
+                peak = max(peak, max((c.bytes for c in server.clients), default=0))
         time.sleep(4.0)
     finally:
-        report = live.close()
+        server.close()
     slow.thread.join(timeout=30)
-    clients, sent, dropped = live.server.stats()
+    clients, sent, dropped = server.stats()
     assert peak <= 100_000
-    assert sent == len(slow.messages) and sent + dropped == 3001 and dropped > 2000, report
+    assert sent == len(slow.messages) and sent + dropped == 3001 and dropped > 2000, (sent, dropped)
     assert [ns for _, ns, _ in slow.messages][-5:] == [2996, 2997, 2998, 2999, 3000]
-    assert f"{dropped} dropped for slow clients" in report
 
 
 @needs_live
@@ -341,7 +365,7 @@ def test_the_server_speaks_as_foxglove_sdks_own_server():
     """The same channel and message through foxglove-sdk 0.30's server and through ours:
     the same advertisement of the channel and the same message frame to the client."""
     from snn_rat.export import cdr, mcap as m
-    from snn_rat.export.live import TOPICS, start_live
+    from snn_rat.export.live import TOPICS
     from snn_rat.export.ros2_msgs import msgdef
 
     typ = TOPICS["/odometry/truth"]
@@ -356,14 +380,14 @@ def test_the_server_speaks_as_foxglove_sdks_own_server():
         _wait(lambda: theirs.messages)
     finally:
         sdk.stop()
-    live = start_live("127.0.0.1:0")
+    server, queue = _server()
     try:
-        ours = Client(live.server.port)
-        _wait(lambda: live.server.subscribed)
-        live.ready.append((live.ids["/odometry/truth"], 1_500_000_000, payload))
+        ours = Client(server.port)
+        _wait(lambda: server.subscribed)
+        queue.append((list(TOPICS).index("/odometry/truth") + 1, 1_500_000_000, payload))
         _wait(lambda: ours.messages)
     finally:
-        live.close()
+        server.close()
     assert ours.subprotocol == theirs.subprotocol == "foxglove.sdk.v1"
     assert theirs.messages == [("/odometry/truth", 1_500_000_000, payload)] == ours.messages
     def advert(client):

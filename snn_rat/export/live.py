@@ -12,33 +12,43 @@ spikes of tick ``k`` come at tick ``k + 1``, each spike at its tick's stamp (the
 per neuron are the run's, bit for bit; the exact times are in the saved run), and the
 twist of each odometry is the difference of the last two ticks.
 
-**The loop never waits.**  :class:`LiveStream` is what the loop calls
-(:meth:`~LiveStream.phase_start`, :meth:`~LiveStream.tick`,
-:meth:`~LiveStream.phase_end`); with no client subscribed a tick costs a few
-comparisons; with one, the loop keeps references to the tick's values in a queue of at
-most :data:`QUEUE_TICKS` ticks (the oldest dropped and counted when the encoder falls
-behind), which the server's thread (:mod:`snn_rat.export.live_server`) encodes
-(:mod:`snn_rat.export.cdr`) and hands to each client's bounded queue.  Nothing here is
-read by the loop's decisions, so a run's files are the same with and without ``--live``.
+**The loop never waits, and shares no interpreter with the stream.**  The encoding and
+the server run in a process of their own, the publisher
+(:mod:`snn_rat.export.live_publisher`: :class:`LiveEncoder` and
+:class:`~snn_rat.export.live_server.LiveServer`).  :class:`LiveStream` is what the loop
+calls (:meth:`~LiveStream.phase_start`, :meth:`~LiveStream.tick`,
+:meth:`~LiveStream.phase_end`); with no client subscribed a tick costs a few comparisons
+and one non-blocking ``recv``; with one, the loop pickles the tick's values (a few kB) and
+hands them to the publisher through a ``SOCK_SEQPACKET`` socket pair with a non-blocking
+``send``: when the socket's buffer is full (the publisher fell behind) the tick is dropped
+and counted, never waited for.  The publisher encodes (:mod:`snn_rat.export.cdr`) and
+hands each message to each client's bounded queue.  Nothing here is read by the loop's
+decisions, so a run's files are the same with and without ``--live``.
 """
 
 from __future__ import annotations
 
 import math
-from collections import deque
+import os
+import pickle
+import socket
+import subprocess
+import sys
 
 import numpy as np
 
 from ..core.angles import wrap_angle
 from . import cdr
-from .live_server import Channel, LiveServer, parse_address
+from .live_server import Channel, LiveError, parse_address, require_websockets
 from .mcap import (TOPICS as MCAP_TOPICS, arena_markers, image_message, imu_message, odometry, scan_message,
                    sensor_links, spikes_message, tf_message, transform, weights_message, header)
 from .ros2_msgs import msgdef
 
 TOPICS = {**MCAP_TOPICS, "/snn/phase": "snn_rat_msgs/msg/Phase", "/snn/avoidance": "snn_rat_msgs/msg/Avoidance"}
 LATCHED = ("/tf_static", "/arena", "/snn/phase")
-QUEUE_TICKS = 400  # ticks waiting for the encoder (20 s of robot time at 20 Hz) before the oldest is dropped
+SOCKET_BUFFER = 4 * 1024 * 1024  # the pair's send buffer: ticks waiting for the publisher (the kernel may clamp it)
+START_S = 60.0    # the longest the publisher may take to start and bind
+CLOSE_S = 30.0    # and to send what is queued and stop
 DEFAULT_ADDRESS = "127.0.0.1:8765"
 
 
@@ -46,8 +56,13 @@ def _ns(t: float) -> int:
     return int(round(t * 1e9))
 
 
+def channels() -> list[Channel]:
+    """The stream's channels, numbered from 1 in :data:`TOPICS`'s order (both processes)."""
+    return [Channel(i + 1, topic, typ, msgdef(typ), topic in LATCHED) for i, (topic, typ) in enumerate(TOPICS.items())]
+
+
 class _Snap:
-    """One tick as the loop saw it (references only; encoded in the server's thread)."""
+    """One tick as the loop saw it (pickled to the publisher, encoded there)."""
 
     __slots__ = ("t", "t0", "truth", "odom", "pose", "prev", "weights", "counts", "t_prev", "imu", "scan",
                  "cam", "event")
@@ -56,28 +71,36 @@ class _Snap:
         for k in self.__slots__:
             setattr(self, k, kw.get(k))
 
+    def __reduce__(self):
+        return _snap, tuple(getattr(self, k) for k in self.__slots__)
+
+
+def _snap(*values) -> _Snap:
+    return _Snap(**dict(zip(_Snap.__slots__, values)))
+
 
 class LiveStream:
-    """The run's live stream: channels, the queue of ticks and the server."""
+    """The loop's side of the live stream: what it was shown, sent to the publisher.
 
-    def __init__(self, queue_ticks: int = QUEUE_TICKS):
-        self.channels = [Channel(i + 1, topic, typ, msgdef(typ), topic in LATCHED)
-                         for i, (topic, typ) in enumerate(TOPICS.items())]
-        self.ids = {c.topic: c.id for c in self.channels}
-        self.enc = {topic: cdr.encoder(typ) for topic, typ in TOPICS.items()}
-        self.ticks: deque[_Snap] = deque(maxlen=queue_ticks)
-        self.ready: deque[tuple[int, int, bytes]] = deque()  # encoded already: the latched topics
-        self.ticks_dropped = 0
-        self.server: LiveServer | None = None
+    Made by :func:`start_live`, which starts the publisher and waits until it listens;
+    :meth:`close` stops it and says what was streamed.  The run's own values are only
+    read here."""
+
+    def __init__(self, conn: socket.socket, proc: subprocess.Popen, host: str, port: int):
+        self.conn, self.proc = conn, proc
+        self.host, self.port = host, port
+        self.ticks_dropped = 0         # ticks not sent: the publisher's socket was full
+        self.publisher_gone = False    # the publisher ended before close(): nothing more is sent
+        self.subscribed = False        # some client subscribes to some channel (the publisher says)
+        self.publisher_rss_kb = 0      # the publisher's peak RSS and CPU time, known after close()
+        self.publisher_cpu_s = 0.0
         self.offset = 0.0  # the phase's start on the run's time base (s)
-        self.frames = {"lidar": "lidar_link", "camera": "camera_link", "imu": "imu_link"}
-        self.lidar_cfg: dict = {}
-        self.arena: dict = {}
         self._phase: dict = {}
         self._times: list[float] = []  # the phase's first two tick times
         self._tl = 0.0                 # and its last
         self._last = None              # the previous tick's (t, truth, pose)
         self._seen = (-math.inf, -math.inf)  # the last scan's and frame's times
+        self._closed = ""
 
     # ------------------------------------------------------------------ the run's side
 
@@ -85,10 +108,10 @@ class LiveStream:
         """The run's resolved config (``arena``, ``robot``, ``urdf``, as ``config.json``
         holds them): the sensors' frames and ``/tf_static``."""
         robot = config.get("robot", {})
-        self.arena = config.get("arena", {})
-        self.lidar_cfg = robot.get("lidar", {})
         links = sensor_links(robot, str(config.get("urdf", "")))
-        self.frames = {"lidar": links[0][0], "camera": links[1][0], "imu": links[2][0]}
+        frames = {"lidar": links[0][0], "camera": links[1][0], "imu": links[2][0]}
+        self._control(("begin", frames, robot.get("lidar", {})))
+        self.arena = config.get("arena", {})
         self._latch("/tf_static", 0.0,
                     {"transforms": [transform(0.0, "base_link", link, x, y, 0.0, z) for link, (x, y, z) in links]})
 
@@ -100,6 +123,7 @@ class LiveStream:
                        "bumpers": bool(bumpers),
                        "vibration": bool(vibration), "plasticity": bool(plasticity)}
         self._times, self._last, self._seen = [], None, (-math.inf, -math.inf)
+        self._control(("phase", self._phase))
 
     def tick(self, k: int, obs, ticks: dict, weights, counts_prev, sensors=None, event: dict | None = None) -> None:
         """Tick ``k`` of the phase, as recorded in ``ticks`` (row ``k``), with the
@@ -119,7 +143,8 @@ class LiveStream:
         new_scan, new_cam = scan.t > self._seen[0], cam.t > self._seen[1]
         self._seen = (max(scan.t, self._seen[0]), max(cam.t, self._seen[1]))
         self._tl = tp
-        if self.server is None or not self.server.subscribed:
+        self._hear()
+        if not self.subscribed:
             return
         jpeg = None
         if new_cam:
@@ -130,28 +155,23 @@ class LiveStream:
                      t_prev=last[0] if last else None, imu=(obs.imu.t, obs.imu.accel, obs.imu.gyro),
                      scan=(scan.t, scan.ranges, scan.angles) if new_scan else None,
                      cam=(cam.t, jpeg) if new_cam else None, event=event)
-        self._queue(snap)
+        self._send_tick(snap)
 
     def phase_end(self, counts_last, last_obs=None) -> None:
         """The phase ended: the spikes of its last tick (``None``: not known, a hard stop),
         the IMU samples of the step after it (``last_obs``; a whole phase only); the next
         phase starts where this one ended on the run's time base."""
-        if self._times and self.server is not None and self.server.subscribed:
+        if self._times and self.subscribed:
             t_last = self._last[0]
             imu = (last_obs.imu.t, last_obs.imu.accel, last_obs.imu.gyro) if last_obs is not None else None
-            self._queue(_Snap(t0=self.offset, counts=counts_last, t_prev=t_last, imu=imu))
+            self._send_tick(_Snap(t0=self.offset, counts=counts_last, t_prev=t_last, imu=imu))
         if self._times:
             step = self._times[1] - self._times[0] if len(self._times) > 1 else 0.0
             self.offset += float(self._tl + step)
         self._times = []
 
-    def _queue(self, snap: _Snap) -> None:
-        if len(self.ticks) == self.ticks.maxlen:
-            self.ticks_dropped += 1
-        self.ticks.append(snap)
-
     def _latch(self, topic: str, t: float, msg: dict) -> None:
-        self.ready.append((self.ids[topic], _ns(t), self.enc[topic](msg)))
+        self._control(("latch", topic, _ns(t), msg))
 
     def _phase_messages(self, t: float) -> None:
         p = self._phase
@@ -160,16 +180,121 @@ class LiveStream:
                                       "duration_s": p.get("duration_s", 0.0), "bumpers": p.get("bumpers", True),
                                       "vibration": p.get("vibration", True), "plasticity": p.get("plasticity", False)})
 
-    # ------------------------------------------------------------------ the server's side
+    # ------------------------------------------------------------------ the pair of sockets
 
-    def pump(self) -> list[tuple[int, int, bytes]]:
-        """Everything queued, encoded for the channels someone subscribes to (server thread)."""
-        out = []
-        while self.ready:
-            out.append(self.ready.popleft())
-        subs = self.server.subscribed if self.server is not None else frozenset()
-        while self.ticks:
-            self._encode(self.ticks.popleft(), subs, out)
+    def _send_tick(self, snap: _Snap) -> None:
+        """A tick for the publisher, never waited for: dropped and counted if its socket is full."""
+        if self.publisher_gone:
+            return
+        try:
+            self.conn.send(pickle.dumps(("tick", snap), protocol=5))
+        except BlockingIOError:
+            self.ticks_dropped += 1
+        except OSError:
+            self.publisher_gone = True
+
+    def _control(self, op: tuple) -> None:
+        """A message every later tick depends on (the frames, a phase, a latched topic):
+        sent whole, waiting at most a few seconds for the publisher to make room (it
+        always reads, whatever its clients do)."""
+        if self.publisher_gone:
+            return
+        try:
+            self.conn.settimeout(5.0)
+            self.conn.send(pickle.dumps(op, protocol=5))
+        except OSError:  # a timeout too: a publisher that reads nothing for 5 s is not there
+            self.publisher_gone = True
+        finally:
+            self.conn.setblocking(False)
+
+    def _hear(self) -> None:
+        """What the publisher said since (whether a client subscribes), without waiting."""
+        while not self.publisher_gone:
+            try:
+                data = self.conn.recv(4096)
+            except BlockingIOError:
+                return
+            except OSError:
+                data = b""
+            if not data:
+                self.publisher_gone = True
+                return
+            msg = pickle.loads(data)
+            if msg[0] == "subs":
+                self.subscribed = bool(msg[1])
+
+    # ------------------------------------------------------------------ start and end
+
+    @property
+    def url(self) -> str:
+        """Where the server listens, as a client opens it (``ws://127.0.0.1:8765``)."""
+        host = self.host
+        return f"ws://{'[' + host + ']' if ':' in host else host}:{self.port}"
+
+    def close(self) -> str:
+        """Stop the publisher (it sends what is queued first) and say what was streamed."""
+        if self._closed:
+            return self._closed
+        clients = sent = dropped = None
+        if not self.publisher_gone:
+            try:
+                self.conn.settimeout(CLOSE_S)
+                self.conn.send(pickle.dumps(("close",), protocol=5))
+                while True:
+                    data = self.conn.recv(4096)
+                    if not data:
+                        break
+                    msg = pickle.loads(data)
+                    if msg[0] == "stats":
+                        clients, sent, dropped, self.publisher_rss_kb, self.publisher_cpu_s = msg[1:]
+                        break
+            except OSError:
+                pass
+        self.conn.close()
+        try:
+            self.proc.wait(timeout=CLOSE_S)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait()
+        where = f"live {self.host}:{self.port}"
+        behind = f"; {self.ticks_dropped} ticks not streamed (the publisher fell behind)" if self.ticks_dropped else ""
+        if clients is None:
+            self._closed = (f"{where}: the publisher process ended early (exit {self.proc.returncode}); "
+                            f"the run went on without it{behind}")
+        else:
+            self._closed = (f"{where}: {clients} client{'s' if clients != 1 else ''}, {sent} messages sent, "
+                            f"{dropped} dropped for slow clients{behind}; publisher peak RSS "
+                            f"{self.publisher_rss_kb / 1024:.1f} MB, CPU {self.publisher_cpu_s:.1f} s")
+        return self._closed
+
+
+class LiveEncoder:
+    """The publisher's side: the messages of each thing the loop sent, CDR-encoded, as
+    ``(channel_id, log_ns, payload)`` for the channels someone subscribes to."""
+
+    def __init__(self):
+        self.channels = channels()
+        self.ids = {c.topic: c.id for c in self.channels}
+        self.enc = {topic: cdr.encoder(typ) for topic, typ in TOPICS.items()}
+        self.frames = {"lidar": "lidar_link", "camera": "camera_link", "imu": "imu_link"}
+        self.lidar_cfg: dict = {}
+        self.phase: dict = {}
+
+    def apply(self, op: tuple, subs) -> list[tuple[int, int, bytes]]:
+        """One message from the loop (``begin``, ``phase``, ``latch``, ``tick``) -> its
+        messages on the channels in ``subs`` (a latched topic's always: it is kept for
+        clients that come later)."""
+        kind = op[0]
+        out: list = []
+        if kind == "tick":
+            self._encode(op[1], subs, out)
+        elif kind == "latch":
+            _, topic, ns, msg = op
+            out.append((self.ids[topic], ns, self.enc[topic](msg)))
+        elif kind == "phase":
+            self.phase = op[1]
+        elif kind == "begin":
+            self.frames, self.lidar_cfg = op[1], op[2]
         return out
 
     def _encode(self, s: _Snap, subs, out: list) -> None:
@@ -200,12 +325,12 @@ class LiveStream:
             emit("/camera/image/compressed", ts, image_message(ts, frames["camera"], data))
         if s.truth is not None:
             self._pose_messages(s, subs, emit)
-        names = self._phase.get("names", ())
+        names = self.phase.get("names", ())
         if s.counts is not None and ids["/snn/spikes"] in subs:
             idx = np.repeat(np.arange(len(s.counts)), np.asarray(s.counts).astype(np.int64)).tolist()
             emit("/snn/spikes", s.t_prev, spikes_message(s.t_prev, names, idx, [s.t_prev] * len(idx)))
         if s.weights is not None and ids["/snn/weights"] in subs:
-            emit("/snn/weights", s.t, weights_message(s.t, list(self._phase.get("labels", ())), s.weights.tolist()))
+            emit("/snn/weights", s.t, weights_message(s.t, list(self.phase.get("labels", ())), s.weights.tolist()))
         if s.event is not None and ids["/snn/avoidance"] in subs:
             ev = s.event
             emit("/snn/avoidance", s.t, {"header": header(s.t, ""), "phase": str(ev.get("phase", "")),
@@ -230,31 +355,41 @@ class LiveStream:
                 w = wrap_angle(yaw - before[2]) / period
             emit(topic, t, odometry(t, child, *now, v, w))
 
-    # ------------------------------------------------------------------ start and end
-
-    @property
-    def url(self) -> str:
-        """Where the server listens, as a client opens it (``ws://127.0.0.1:8765``)."""
-        host = self.server.host
-        return f"ws://{'[' + host + ']' if ':' in host else host}:{self.server.port}"
-
-    def close(self) -> str:
-        """Stop the server (sending what is queued) and say what was streamed."""
-        if self.server is None:
-            return ""
-        self.server.close()
-        clients, sent, dropped = self.server.stats()
-        behind = f"; {self.ticks_dropped} ticks not streamed (the encoder fell behind)" if self.ticks_dropped else ""
-        return (f"live {self.server.host}:{self.server.port}: {clients} client{'s' if clients != 1 else ''}, "
-                f"{sent} messages sent, {dropped} dropped for slow clients{behind}")
-
 
 def start_live(address: str = DEFAULT_ADDRESS, budget_bytes: int | None = None) -> LiveStream:
-    """A :class:`LiveStream` with its server listening on ``address`` (``HOST:PORT``; port
-    0 picks a free one, :attr:`LiveServer.port` says which); raises
-    :class:`~snn_rat.export.live_server.LiveError` naming the address when it cannot."""
+    """A :class:`LiveStream` with its publisher listening on ``address`` (``HOST:PORT``;
+    port 0 picks a free one, :attr:`LiveStream.port` says which); raises
+    :class:`~snn_rat.export.live_server.LiveError` naming the address when it cannot (a
+    bad address, a port in use, the ``live`` extra missing), before anything runs."""
     host, port = parse_address(address)
-    stream = LiveStream()
-    kw = {} if budget_bytes is None else {"budget_bytes": budget_bytes}
-    stream.server = LiveServer(stream.channels, pump=stream.pump, **kw).start(host, port)
-    return stream
+    require_websockets()
+    mine, theirs = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
+    for s in (mine, theirs):
+        try:
+            s.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, SOCKET_BUFFER)
+            s.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, SOCKET_BUFFER)
+        except OSError:
+            pass
+    cmd = [sys.executable, "-m", "snn_rat.export.live_publisher", str(theirs.fileno()), host, str(port),
+           str(budget_bytes or 0)]
+    proc = subprocess.Popen(cmd, pass_fds=(theirs.fileno(),), stdin=subprocess.DEVNULL,
+                            env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    theirs.close()
+    mine.settimeout(START_S)
+    try:
+        data = mine.recv(4096)
+    except OSError:
+        data = b""
+    msg = pickle.loads(data) if data else None
+    if msg is None or msg[0] != "ready":
+        mine.close()
+        try:
+            proc.wait(timeout=CLOSE_S)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+        raise LiveError(msg[1] if msg is not None else
+                        f"--live {host}:{port}: the publisher process did not start (exit {proc.returncode}; "
+                        "its error is above)")
+    mine.setblocking(False)
+    return LiveStream(mine, proc, host, int(msg[1]))

@@ -20,7 +20,9 @@ budget of memory and never the publisher's time.
 Latched channels (the static transforms, the arena, the phase) keep their last message,
 sent to a client when it subscribes, so a client that connects late sees them.
 
-This module imports ``websockets`` (the ``live`` extra) at :meth:`LiveServer.start`.
+The server runs in the publisher process (:mod:`snn_rat.export.live_publisher`), never in
+the run's.  This module imports ``websockets`` (the ``live`` extra) at
+:meth:`LiveServer.start` and :func:`require_websockets`.
 """
 
 from __future__ import annotations
@@ -92,6 +94,15 @@ class _Client:
         self.wake.set()
 
 
+def require_websockets() -> None:
+    """Raise :class:`LiveError` saying which extra to install when ``websockets`` is missing."""
+    try:
+        import websockets.asyncio.server  # noqa: F401
+    except ImportError:
+        raise LiveError(f"--live needs the optional dependencies of snn-rat[{EXTRA}] "
+                        f"(pip install 'snn-rat[{EXTRA}]' or pip install websockets)") from None
+
+
 def parse_address(text: str) -> tuple[str, int]:
     """``HOST:PORT`` (``[::1]:PORT`` for IPv6) -> ``(host, port)``; port 0 picks a free one."""
     host, sep, port = str(text).rpartition(":")
@@ -123,11 +134,7 @@ class LiveServer:
 
     def start(self, host: str, port: int) -> "LiveServer":
         """Bind and start serving; the bound port is :attr:`port` (a free one for 0)."""
-        try:
-            import websockets.asyncio.server  # noqa: F401
-        except ImportError:
-            raise LiveError(f"--live needs the optional dependencies of snn-rat[{EXTRA}] "
-                            f"(pip install 'snn-rat[{EXTRA}]' or pip install websockets)") from None
+        require_websockets()
         ready: dict = {}
         started = threading.Event()
         self._thread = threading.Thread(target=self._main, args=(host, port, ready, started),

@@ -1,0 +1,94 @@
+"""The live stream's publisher: a process of its own that encodes what the loop sends and
+serves it over the Foxglove WebSocket protocol, so that the run's process spends on the
+stream only the pickling and one non-blocking ``send`` a tick.
+
+Started by :func:`snn_rat.export.live.start_live` as
+``python -m snn_rat.export.live_publisher FD HOST PORT BUDGET``: ``FD`` is its end of a
+``SOCK_SEQPACKET`` socket pair (each message one pickled tuple), ``BUDGET`` each client's
+queue in bytes (0: :data:`~snn_rat.export.live_server.BUDGET_BYTES`).  It answers
+``("ready", port)`` once it listens, or ``("error", message)`` when it cannot (the message
+names the address); then it applies each message of the loop in order
+(:meth:`~snn_rat.export.live.LiveEncoder.apply`), tells the loop when the first client
+subscribes and when the last one leaves (``("subs", bool)``), and on ``("close",)``
+sends what is queued, closes every connection and answers ``("stats", clients, sent,
+dropped, peak_rss_kb, cpu_s)``.  It ignores SIGINT (Ctrl-C stops the run, and the run stops it)
+and ends by itself when the run's end of the pair closes.
+"""
+
+from __future__ import annotations
+
+import pickle
+import resource
+import signal
+import socket
+import sys
+from collections import deque
+
+from .live import LiveEncoder
+from .live_server import BUDGET_BYTES, LiveError, LiveServer
+
+POLL_S = 0.05  # how long a read waits before the subscription is looked at again (s)
+
+
+def serve(conn: socket.socket, host: str, port: int, budget: int) -> int:
+    """Serve until the loop says ``close`` or goes; returns the exit status."""
+    def say(*msg) -> None:
+        conn.send(pickle.dumps(msg, protocol=5))
+
+    encoder = LiveEncoder()
+    pending: deque = deque()
+
+    def pump() -> list:
+        out = []
+        while pending:
+            out.append(pending.popleft())
+        return out
+
+    server = LiveServer(encoder.channels, pump=pump, budget_bytes=budget or BUDGET_BYTES)
+    try:
+        server.start(host, port)
+    except LiveError as exc:
+        say("error", str(exc))
+        return 2
+    say("ready", server.port)
+    conn.settimeout(POLL_S)
+    buf = bytearray(1 << 22)
+    view = memoryview(buf)
+    told = False
+    try:
+        while True:
+            try:
+                n = conn.recv_into(buf)
+            except socket.timeout:
+                n = -1
+            if n == 0:  # the run's end closed: it ended without a word
+                break
+            if n > 0:
+                op = pickle.loads(view[:n])
+                if op[0] == "close":
+                    break
+                pending.extend(encoder.apply(op, server.subscribed))
+            subs = bool(server.subscribed)
+            if subs != told:
+                say("subs", subs)
+                told = subs
+    finally:
+        server.close()
+    clients, sent, dropped = server.stats()
+    try:
+        use = resource.getrusage(resource.RUSAGE_SELF)
+        say("stats", clients, sent, dropped, use.ru_maxrss, use.ru_utime + use.ru_stime)
+    except OSError:
+        pass
+    return 0
+
+
+def main(argv: list[str]) -> int:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    fd, host, port, budget = int(argv[0]), argv[1], int(argv[2]), int(argv[3])
+    with socket.socket(fileno=fd) as conn:
+        return serve(conn, host, port, budget)
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
