@@ -65,7 +65,7 @@ def _phase_spans(ax, run) -> list[tuple[str, float, float]]:
 def draw(name: str, by_rule: dict[str, list], out: Path) -> Path:
     """The figure of one design: a column per rule (``{rule: [runs]}``), weights above,
     avoidance rates below; written to ``out/<name>.png``."""
-    from ..results.conditioning import RULES
+    from ..results.conditioning import RULES, per_minute
 
     rules = [r for r in RULES if by_rule.get(r)]
     fig, axes = plt.subplots(2, len(rules), figsize=(6.2 * len(rules), 6.0), squeeze=False, sharex="col")
@@ -80,9 +80,7 @@ def draw(name: str, by_rule: dict[str, list], out: Path) -> Path:
             if label:
                 x = _weights(rs[0], label)[0]
                 _band(top, x, np.array([_weights(r, label)[1] for r in rs]), color, f"{cue} -> {label.split('->')[1]}")
-        rates = np.array([[60.0 * r.summary["phases"][n]["avoidances_total"]
-                           / (r.summary["phases"][n]["duration_s"] - r.summary["phases"][n]["scored_from_s"])
-                           for n, _, _ in spans] for r in rs])
+        rates = np.array([[per_minute(r, n, "all") for n, _, _ in spans] for r in rs])
         mids = [(a + b) / 2 for _, a, b in spans]
         lo, med, hi = np.percentile(rates, [25, 50, 75], axis=0)
         bottom.errorbar(mids, med, yerr=[med - lo, hi - med], fmt="o", color="k", ms=4, capsize=3)

@@ -2,7 +2,8 @@
 one or both circuits): a run's learning rule and variant, and the complete runs of sweep
 folders grouped by design, variant and rule, one set-up per group.  The table
 (:mod:`snn_rat.tasks.closed_loop.conditioning`) and the figures
-(:mod:`snn_rat.plots.conditioning`) read them through :func:`collect`."""
+(:mod:`snn_rat.plots.conditioning`) read them through :func:`collect` and count a phase's
+avoidances per minute with :func:`per_minute`."""
 
 from __future__ import annotations
 
@@ -62,3 +63,19 @@ def collect(folders: list[str]) -> dict:
             first.setdefault(key, run)
             out.setdefault(key, {})[seed] = run
     return out
+
+
+def per_minute(run, phase: str, count: str) -> float:
+    """Avoidance onsets per minute of ``phase``'s scored time; ``PHASE:first`` / ``:last``
+    count the events of that third of the phase (from ``events.json``)."""
+    name, _, third = phase.partition(":")
+    ph = run.summary["phases"][name]
+    if third:
+        dur = ph["duration_s"] / 3
+        lo = 0.0 if third == "first" else 2 * dur
+        ev = [e for e in run.events if e["phase"] == name and lo <= e["t"] < lo + dur
+              and (count == "all" or e["cause"] == count)]
+        return 60.0 * len(ev) / dur
+    scored = ph["duration_s"] - ph["scored_from_s"]
+    n = ph["avoidances_total"] if count == "all" else ph["avoidances"].get(count, 0)
+    return 60.0 * n / scored

@@ -40,7 +40,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ...results.conditioning import RULES, collect, rule_of
+from ...results.conditioning import RULES, collect, per_minute, rule_of
 
 SEEDS = 10   # the battery's seeds, 0-9: a cell over fewer says it is partial
 
@@ -97,22 +97,6 @@ PHENOMENA = (
                +1, "A cue paired with a trained cue, never with shock, comes to suppress too (Rizley & Rescorla "
                "1972, J Comp Physiol Psychol 81:1; rats)"),
 )
-
-
-def per_minute(run, phase: str, count: str) -> float:
-    """Avoidance onsets per minute of ``phase``'s scored time; ``PHASE:first`` / ``:last``
-    count the events of that third of the phase (from ``events.json``)."""
-    name, _, third = phase.partition(":")
-    ph = run.summary["phases"][name]
-    if third:
-        dur = ph["duration_s"] / 3
-        lo = 0.0 if third == "first" else 2 * dur
-        ev = [e for e in run.events if e["phase"] == name and lo <= e["t"] < lo + dur
-              and (count == "all" or e["cause"] == count)]
-        return 60.0 * len(ev) / dur
-    scored = ph["duration_s"] - ph["scored_from_s"]
-    n = ph["avoidances_total"] if count == "all" else ph["avoidances"].get(count, 0)
-    return 60.0 * n / scored
 
 
 def verdict(lo: float, hi: float, p: float, sign: int) -> str:
