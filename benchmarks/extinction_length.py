@@ -19,6 +19,8 @@ measurement, not a test.
 from __future__ import annotations
 
 import argparse
+import json
+import os
 import sys
 from pathlib import Path
 
@@ -30,6 +32,8 @@ from report import Tee, check_new, write_markdown  # noqa: E402
 
 def fades(run, phase: str, lengths: list[float]) -> list[tuple[float, int, int, float]]:
     """``(T, first third, last third, last / first)`` for each length ``T`` (s)."""
+    if phase not in run.summary.get("phases", {}):
+        raise SystemExit(f"{run.path}: no phase {phase!r} in its summary.json (an unfinished run?)")
     dur = float(run.summary["phases"][phase]["duration_s"])
     if max(lengths) > dur + 1e-9:
         raise SystemExit(f"{run.path}: phase {phase!r} lasts {dur:g} s, shorter than {max(lengths):g} s")
@@ -44,6 +48,7 @@ def fades(run, phase: str, lengths: list[float]) -> list[tuple[float, int, int, 
 
 def main(argv=None) -> int:
     from snn_rat.results.store import load_run
+    from snn_rat.sweeps.markdown import sweep_command
 
     ap = argparse.ArgumentParser(prog="python benchmarks/extinction_length.py", description=__doc__.splitlines()[0])
     ap.add_argument("runs", nargs="+")
@@ -54,6 +59,10 @@ def main(argv=None) -> int:
     check_new(args.out)
     lengths = [float(x) for x in args.lengths.split(",")]
     say = Tee()
+    for folder in sorted({Path(os.path.abspath(r)).parents[2] for r in args.runs}):  # SWEEP/runs/POINT/seed-N
+        if (folder / "sweep.json").is_file():
+            out = os.path.relpath(folder)
+            say(f"runs of: {sweep_command(json.loads((folder / 'sweep.json').read_text()), out)}")
     say(f"phase {args.phase!r}: avoidances (all causes) in the first and last third of its first T s")
     say(f"{'run':<12s} {'rule':<6s} {'red->avoid at end':>18s}  " + "  ".join(f"{'T=' + format(T, 'g'):>16s}"
                                                                          for T in lengths))
@@ -61,9 +70,10 @@ def main(argv=None) -> int:
     for path in args.runs:
         run = load_run(path)
         rule = {p.get("rule", "oja") for p in run.config["circuit"].get("plastic", [])}
+        rows = fades(run, args.phase, lengths)
         red = run.summary["phases"][args.phase]["plastic_weights_end"].get("color_red->avoid", float("nan"))
         cells = []
-        for T, first, last, fade in fades(run, args.phase, lengths):
+        for T, first, last, fade in rows:
             cells.append(f"{first:>3d}/{last:<3d} {fade:>6.2f}  ")
             ok[T] = ok[T] and fade <= 0.5
         say(f"{Path(path).name:<12s} {'/'.join(sorted(rule)):<6s} {red:>18.3f}  " + "".join(f"{c:>18s}" for c in cells))
@@ -71,7 +81,7 @@ def main(argv=None) -> int:
     say("\nfade (last / first) <= 1/2 in every run: " + (", ".join(f"T = {T:g} s" for T in good) or "at no length")
         + (f"; the shortest: {min(good):g} s" if good else ""))
     if args.out is not None:
-        write_markdown(args.out, "How long an extinction phase must be for a fade", say.lines)
+        write_markdown(args.out, "How long an extinction phase must be for a fade", say.lines, speed=False)
     return 0
 
 

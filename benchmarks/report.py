@@ -47,12 +47,14 @@ class Tee:
         self.lines.extend(str(text).split("\n"))
 
 
-def write_markdown(out: Path, title: str, lines: list[str], note: str = "") -> None:
-    """``lines`` as printed, under ``title``, the command line and the commit."""
+def write_markdown(out: Path, title: str, lines: list[str], note: str = "", speed: bool = True) -> None:
+    """``lines`` as printed, under ``title``, the command line and the commit (and, for a
+    measurement of speed, that only figures of one file compare)."""
     cmd = "python " + " ".join(shlex.quote(a) for a in [os.path.relpath(sys.argv[0])] + sys.argv[1:])
     head = (f"# {title}\n\nMade by `{cmd}` at commit `{commit()}` on {platform.machine()} with "
-            f"{os.cpu_count()} cores; regenerate it with the same command (to a new file), do not edit it. "
-            "Machines of one kind differ up to 2.5x in speed between days: compare only figures from one file.\n")
+            f"{os.cpu_count()} cores; regenerate it with the same command (to a new file), do not edit it."
+            + (" Machines of one kind differ up to 2.5x in speed between days: compare only figures from one file."
+               if speed else "") + "\n")
     text = head + (f"\n{note}\n" if note else "") + "\n```\n" + "\n".join(lines).rstrip() + "\n```\n"
     tmp = out.with_name(out.name + ".part")
     tmp.write_text(text)
