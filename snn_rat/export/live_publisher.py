@@ -7,8 +7,10 @@ Started by :func:`snn_rat.export.live.start_live` as
 ``SOCK_SEQPACKET`` socket pair (each message one pickled tuple), ``BUDGET`` each client's
 queue in bytes (0: :data:`~snn_rat.export.live_server.BUDGET_BYTES`).  It answers
 ``("ready", port)`` once it listens, or ``("error", message)`` when it cannot (the message
-names the address); then it applies each message of the loop in order
-(:meth:`~snn_rat.export.live.LiveEncoder.apply`), tells the loop when the first client
+names the address); then, at niceness :data:`NICE` (below the run's processes, so that it
+takes only the CPU they leave), every :data:`POLL_S` it applies the messages the loop sent
+meanwhile, in order (:meth:`~snn_rat.export.live.LiveEncoder.apply`; it never waits in a
+read, so that a send of the loop wakes no process), tells the loop when the first client
 subscribes and when the last one leaves (``("subs", bool)``), and on ``("close",)``
 sends what is queued, closes every connection and answers ``("stats", clients, sent,
 dropped, peak_rss_kb, cpu_s)``.  It ignores SIGINT (Ctrl-C stops the run, and the run stops it)
@@ -17,23 +19,47 @@ and ends by itself when the run's end of the pair closes.
 
 from __future__ import annotations
 
+import os
 import pickle
 import resource
 import signal
 import socket
 import sys
+import time
 from collections import deque
 
 from .live import LiveEncoder
 from .live_server import BUDGET_BYTES, LiveError, LiveServer
 
-POLL_S = 0.05  # how long a read waits before the subscription is looked at again (s)
+POLL_S = 0.02  # the publisher reads what the loop sent every POLL_S (s): the loop's sends never wake it
+NICE = 10      # the publisher's niceness (os.nice): below the run's processes
+
+
+def _drain(conn: socket.socket, buf: bytearray, view: memoryview, encoder: LiveEncoder, pending, server) -> bool:
+    """Apply everything the loop has sent; False when it said ``close`` or went."""
+    while True:
+        try:
+            n = conn.recv_into(buf)
+        except BlockingIOError:
+            return True
+        except OSError:
+            return False
+        if n == 0:  # the run's end closed: it ended without a word
+            return False
+        op = pickle.loads(view[:n])
+        if op[0] == "close":
+            return False
+        pending.extend(encoder.apply(op, server.subscribed))
 
 
 def serve(conn: socket.socket, host: str, port: int, budget: int) -> int:
     """Serve until the loop says ``close`` or goes; returns the exit status."""
-    def say(*msg) -> None:
-        conn.send(pickle.dumps(msg, protocol=5))
+    def say(*msg) -> None:  # rare and small: may wait a moment for room
+        conn.settimeout(5.0)
+        try:
+            conn.send(pickle.dumps(msg, protocol=5))
+        finally:
+            conn.setblocking(False)
 
     encoder = LiveEncoder()
     pending: deque = deque()
@@ -51,27 +77,21 @@ def serve(conn: socket.socket, host: str, port: int, budget: int) -> int:
         say("error", str(exc))
         return 2
     say("ready", server.port)
-    conn.settimeout(POLL_S)
+    try:
+        os.nice(NICE)  # below the loop's processes: the stream takes what CPU they leave
+    except OSError:
+        pass
+    conn.setblocking(False)
     buf = bytearray(1 << 22)
     view = memoryview(buf)
     told = False
     try:
-        while True:
-            try:
-                n = conn.recv_into(buf)
-            except socket.timeout:
-                n = -1
-            if n == 0:  # the run's end closed: it ended without a word
-                break
-            if n > 0:
-                op = pickle.loads(view[:n])
-                if op[0] == "close":
-                    break
-                pending.extend(encoder.apply(op, server.subscribed))
+        while _drain(conn, buf, view, encoder, pending, server):
             subs = bool(server.subscribed)
             if subs != told:
                 say("subs", subs)
                 told = subs
+            time.sleep(POLL_S)
     finally:
         server.close()
     clients, sent, dropped = server.stats()
