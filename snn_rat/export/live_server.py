@@ -165,7 +165,7 @@ class LiveServer:
 
         try:
             self._server = await serve(self._handle, host, port, subprotocols=list(SUBPROTOCOLS),
-                                       max_size=2 ** 20, logger=log)
+                                       max_size=2 ** 20, logger=log, compression=None)
         except OSError as exc:
             ready["error"] = exc
             return
