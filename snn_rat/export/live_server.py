@@ -9,7 +9,9 @@ subscription id per channel id) and ``unsubscribe``; each message it subscribed 
 as a binary frame: opcode ``0x01``, the subscription id (uint32 LE), the log time (uint64
 LE, ns of robot time) and the CDR payload.  A text message that is not such a request,
 and any binary message, is answered with a ``status`` message (level 2, error) and
-otherwise ignored; a client that leaves is forgotten.
+otherwise ignored; a client that leaves is forgotten.  Frames go out uncompressed (no
+``permessage-deflate``, which ``websockets`` would otherwise offer): compressing some 16
+small messages a tick cost the publisher more CPU than encoding them.
 
 **Bounded.**  :meth:`LiveServer.publish` is called from the server's own thread (by
 the ``pump`` it is given, every :data:`PUMP_S` while a client subscribes, every
