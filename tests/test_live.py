@@ -349,6 +349,14 @@ def test_the_fast_cdr_encoders_give_mcap_ros2s_bytes():
     for typ, msg in zip(types, cases):
         assert cdr.FAST[typ](msg) == serialize_dynamic(typ, msgdef(typ))[typ](msg), typ
     assert set(types) == set(cdr.FAST)
+    imu = serialize_dynamic("sensor_msgs/msg/Imu", msgdef("sensor_msgs/msg/Imu"))["sensor_msgs/msg/Imu"]
+    acc = np.array([[0.1, -0.2, 9.81], [1.5, 0.0, -3.0]], np.float32)
+    gyr = np.array([[0.0, 0.1, -0.2], [2.0, -1.0, 0.5]], np.float32)
+    for frame in ("imu_link", "", "a", "abcdefg"):  # every alignment of the doubles after the frame's name
+        times = (1.25, 1.255)
+        stamps = [divmod(int(round(t * 1e9)), 1_000_000_000) for t in times]
+        assert cdr.imu_samples(stamps, frame, acc, gyr, m.UNKNOWN, m.ZERO9) == [
+            imu(m.imu_message(t, frame, acc[j].tolist(), gyr[j].tolist())) for j, t in enumerate(times)], frame
 
 
 try:

@@ -91,6 +91,21 @@ def imu(m: dict) -> bytes:
     return w.bytes()
 
 
+def imu_samples(stamps, frame_id: str, accel, gyro, orientation_covariance, covariance) -> list[bytes]:
+    """``sensor_msgs/msg/Imu`` for many samples at once: the same bytes as :func:`imu` of
+    :func:`snn_rat.export.mcap.imu_message` for each, with no orientation (``0, 0, 0, 1``).
+    ``stamps``: ``(sec, nanosec)`` per sample; ``accel``, ``gyro``: ``(n, 3)``."""
+    w = _Writer()
+    w.string(frame_id)
+    name = bytes(w.buf[4:])  # the frame's string as CDR lays it, after the stamp
+    pad = b"\x00" * (-(8 + len(name)) % 8)  # to the doubles' 8-byte alignment after the header
+    acc, gyr = np.asarray(accel, dtype="<f8").reshape(-1, 3), np.asarray(gyro, dtype="<f8").reshape(-1, 3)
+    head = np.asarray([0.0, 0.0, 0.0, 1.0] + list(orientation_covariance), dtype="<f8").tobytes()
+    cov = np.asarray(covariance, dtype="<f8").tobytes()
+    return [b"".join((_HEAD, struct.pack("<iI", sec, nsec), name, pad, head, gyr[j].tobytes(), cov,
+                      acc[j].tobytes(), cov)) for j, (sec, nsec) in enumerate(stamps)]
+
+
 def odometry(m: dict) -> bytes:
     """``nav_msgs/msg/Odometry``."""
     w = _Writer()

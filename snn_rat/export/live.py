@@ -40,7 +40,7 @@ import numpy as np
 from ..core.angles import wrap_angle
 from . import cdr
 from .live_server import Channel, LiveError, parse_address, require_websockets
-from .mcap import (TOPICS as MCAP_TOPICS, arena_markers, image_message, imu_message, odometry, scan_message,
+from .mcap import (TOPICS as MCAP_TOPICS, UNKNOWN, ZERO9, arena_markers, image_message, odometry, scan_message,
                    sensor_links, spikes_message, tf_message, transform, weights_message, header)
 from .ros2_msgs import msgdef
 
@@ -309,9 +309,9 @@ class LiveEncoder:
         if s.imu is not None and ids["/imu"] in subs:
             it, acc, gyr = s.imu  # as the run records them: float32
             acc, gyr = np.asarray(acc, np.float32).reshape(-1, 3), np.asarray(gyr, np.float32).reshape(-1, 3)
-            for j in range(len(it)):
-                ts = s.t0 + float(it[j])
-                emit("/imu", ts, imu_message(ts, frames["imu"], acc[j].tolist(), gyr[j].tolist()))
+            ns = [_ns(s.t0 + float(x)) for x in it]
+            payloads = cdr.imu_samples([divmod(n, 1_000_000_000) for n in ns], frames["imu"], acc, gyr, UNKNOWN, ZERO9)
+            out.extend((ids["/imu"], n, p) for n, p in zip(ns, payloads))
         if s.scan is not None and ids["/scan"] in subs:
             ts = s.t0 + float(s.scan[0])
             emit("/scan", ts, scan_message(ts, frames["lidar"], s.scan[2], np.asarray(s.scan[1], np.float32).tolist(),

@@ -43,6 +43,7 @@ PUMP_S = 0.02          # how often the server asks its pump for new messages (s)
 IDLE_S = 0.25          # how often while no client subscribes (the latched topics wait that long)
 BUDGET_BYTES = 1_000_000  # per client: the most its queue holds before the oldest is dropped
 MAX_FRAMES = 2_000        # (about 6 s of the default run's stream, either way)
+BATCH = 64             # frames written to a client at once
 SEND_BUFFER = 256 * 1024  # the kernel's send buffer of a client's socket: a slow client queues here, bounded
 EXTRA = "live"         # the optional dependencies' name in pyproject.toml
 log = logging.getLogger("snn_rat.live")
@@ -252,15 +253,22 @@ class LiveServer:
             self._resubscribed()
 
     async def _write(self, client: _Client) -> None:
-        """Send the client's queue as it can take it (``send`` waits while it does not read)."""
+        """Send the client's queue as it can take it, up to :data:`BATCH` frames at a time
+        in one write (the write waits while the client does not read)."""
+        ws = client.ws
         while True:
             await client.wake.wait()
             client.wake.clear()
             while client.queue:
-                frame = client.queue.popleft()
-                client.bytes -= len(frame)
-                await client.ws.send(frame)
-                client.stats.sent += 1
+                batch = []
+                while client.queue and len(batch) < BATCH:
+                    frame = client.queue.popleft()
+                    client.bytes -= len(frame)
+                    batch.append(frame)
+                async with ws.send_context():  # websockets' own way to write several frames at once
+                    for frame in batch:
+                        ws.protocol.send_binary(frame)
+                client.stats.sent += len(batch)
 
     def _request(self, client: _Client, raw) -> str | None:
         """Apply one client message; returns what was wrong with it, if anything."""
