@@ -19,15 +19,13 @@ measurement, not a test.
 from __future__ import annotations
 
 import argparse
-import json
-import os
 import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from report import Tee, check_new, write_markdown  # noqa: E402
+from report import Tee, check_new, sweeps_of, write_markdown  # noqa: E402
 
 
 def fades(run, phase: str, lengths: list[float]) -> list[tuple[float, int, int, float]]:
@@ -48,7 +46,6 @@ def fades(run, phase: str, lengths: list[float]) -> list[tuple[float, int, int, 
 
 def main(argv=None) -> int:
     from snn_rat.results.store import load_run
-    from snn_rat.sweeps.markdown import sweep_command
 
     ap = argparse.ArgumentParser(prog="python benchmarks/extinction_length.py", description=__doc__.splitlines()[0])
     ap.add_argument("runs", nargs="+")
@@ -59,10 +56,8 @@ def main(argv=None) -> int:
     check_new(args.out)
     lengths = [float(x) for x in args.lengths.split(",")]
     say = Tee()
-    for folder in sorted({Path(os.path.abspath(r)).parents[2] for r in args.runs}):  # SWEEP/runs/POINT/seed-N
-        if (folder / "sweep.json").is_file():
-            out = os.path.relpath(folder)
-            say(f"runs of: {sweep_command(json.loads((folder / 'sweep.json').read_text()), out)}")
+    for line in sweeps_of(args.runs):
+        say(line)
     say(f"phase {args.phase!r}: avoidances (all causes) in the first and last third of its first T s")
     say(f"{'run':<12s} {'rule':<6s} {'red->avoid at end':>18s}  " + "  ".join(f"{'T=' + format(T, 'g'):>16s}"
                                                                          for T in lengths))

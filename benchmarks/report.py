@@ -30,6 +30,21 @@ def commit() -> str:
     return head + ("+changes" if dirty else "")
 
 
+def sweeps_of(runs) -> list[str]:
+    """``runs of: <snn-rat sweep ...>`` for each sweep folder the run folders
+    (``SWEEP/runs/POINT/seed-N``) come from, rebuilt from its ``sweep.json``."""
+    import json
+
+    from snn_rat.sweeps.markdown import sweep_command
+
+    lines = []
+    for folder in sorted({Path(os.path.abspath(r)).parents[2] for r in runs}):
+        if (folder / "sweep.json").is_file():
+            info = json.loads((folder / "sweep.json").read_text())
+            lines.append(f"runs of: {sweep_command(info, os.path.relpath(folder))}")
+    return lines
+
+
 def check_new(out: Path | None) -> None:
     """Exit with a message naming ``out`` if it exists (before any measuring)."""
     if out is not None and out.exists():

@@ -45,7 +45,7 @@ from snn_rat.model.oja import oja_spikes
 from snn_rat.results.store import load_run
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from report import Tee, check_new, write_markdown  # noqa: E402
+from report import Tee, check_new, sweeps_of, write_markdown  # noqa: E402
 
 say = Tee()
 
@@ -448,6 +448,8 @@ def main(argv=None) -> int:
     label = {key: world_of(next(iter(s.values()))) if s else key for key, s in sets.items()}
     seeds = sorted(set(sets["a"]) | set(sets["b"]))
     order = [(seed, key) for seed in seeds for key in ("a", "b") if seed in sets[key]]
+    for line in sweeps_of(args.a + args.b):
+        say(line)
     say(f"set a: {label['a']} ({len(sets['a'])} runs), set b: {label['b']} ({len(sets['b'])} runs); "
           f"burst gap {args.gap_s} s, pairing window +-{args.window_s} s")
 
