@@ -12,7 +12,7 @@ from __future__ import annotations
 import asyncio
 import json
 import math
-import os
+import pickle
 import signal
 import socket
 import struct
@@ -415,3 +415,92 @@ def test_the_shipped_layout_is_the_one_the_sdk_builds():
     for topic in ("/arena", "/scan", "/odometry/truth", "/camera/image/compressed", "/snn/spikes.neuron_index[:]",
                   "/snn/weights.weights[:]"):
         assert topic in text
+
+
+def test_the_loop_side_never_waits_and_never_raises():
+    """The run's side of the stream against a publisher that reads nothing: a control
+    message waits in order and the ticks behind it are dropped and counted; a tick too
+    large or that cannot be pickled is dropped and counted; a publisher whose end closed
+    ends the stream, not the run."""
+    from snn_rat.export import live
+
+    mine, theirs = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
+    mine.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, 64 * 1024)
+    mine.setblocking(False)
+    proc = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        stream = live.LiveStream(mine, proc, "127.0.0.1", 0)
+        n = 0
+        while stream.ticks_dropped == 0:  # fill the pair: the publisher reads nothing
+            stream._send_tick(live._Snap(t=float(n), counts=np.zeros(16), weights=np.zeros(1000)))
+            n += 1
+        t0 = time.perf_counter()
+        stream._control(("phase", {"names": ("a",), "labels": []}))
+        assert time.perf_counter() - t0 < 0.5 and len(stream._pending) == 1  # queued, not waited for
+        dropped = stream.ticks_dropped
+        stream._send_tick(live._Snap(t=-1.0))
+        assert stream.ticks_dropped == dropped + 1  # behind the control message: dropped
+        theirs.setblocking(False)
+        got = []
+        while True:
+            try:
+                got.append(pickle.loads(theirs.recv(1 << 20)))
+            except BlockingIOError:
+                break
+        stream._send_tick(live._Snap(t=-2.0))  # room again: the control message goes first, then the tick
+        while True:
+            try:
+                got.append(pickle.loads(theirs.recv(1 << 20)))
+            except BlockingIOError:
+                break
+        assert [m[0] for m in got[-2:]] == ["phase", "tick"] and got[-1][1].t == -2.0
+        assert [m[1].t for m in got[:-2]] == [float(i) for i in range(len(got) - 2)]  # in order, none lost unsaid
+        assert len(got) - 2 + (stream.ticks_dropped - 1) == n  # every tick sent or counted
+        dropped = stream.ticks_dropped
+        stream._send_tick(live._Snap(t=0.0, cam=(0.0, bytes(live.MAX_MESSAGE + 1))))  # too large
+        stream._send_tick(live._Snap(t=0.0, event={"f": lambda: None}))               # cannot be pickled
+        assert stream.ticks_dropped == dropped + 2 and not stream.publisher_gone
+        theirs.close()
+        stream._send_tick(live._Snap(t=1.0))
+        stream._control(("phase", {}))
+        assert stream.publisher_gone
+    finally:
+        proc.kill()
+        proc.wait()
+        mine.close()
+
+
+@needs_live
+def test_a_client_that_leaves_has_every_message_sent_or_dropped():
+    """A client that reads a few messages and vanishes while the server publishes:
+    every message offered to it is counted, as sent or as dropped."""
+    server, queue = _server()
+
+    async def rude():
+        ws = await websockets.connect(f"ws://127.0.0.1:{server.port}", subprotocols=["foxglove.sdk.v1"],
+                                      max_size=None)
+        await ws.recv()
+        adv = json.loads(await ws.recv())
+        await ws.send(json.dumps({"op": "subscribe", "subscriptions": [{"id": c["id"], "channelId": c["id"]}
+                                                                        for c in adv["channels"]]}))
+        for _ in range(5):
+            await ws.recv()
+        ws.transport.abort()
+
+    try:
+        from snn_rat.export.live import TOPICS
+
+        cid = list(TOPICS).index("/odometry/truth") + 1
+        thread = threading.Thread(target=lambda: asyncio.run(rude()), daemon=True)
+        thread.start()
+        _wait(lambda: server.subscribed)
+        for i in range(3000):
+            queue.append((cid, i, bytes(2000)))
+            if i % 50 == 0:
+                time.sleep(0.002)
+        thread.join(timeout=30)
+        _wait(lambda: not server.clients)
+    finally:
+        server.close()
+    clients, sent, dropped = server.stats()
+    assert clients == 1 and sent >= 5 and sent + dropped == 3000, (sent, dropped)

@@ -28,8 +28,11 @@ decisions, so a run's files are the same with and without ``--live``.
 
 from __future__ import annotations
 
+import errno
 import math
 import os
+import time
+from collections import deque
 import pickle
 import socket
 import subprocess
@@ -46,9 +49,11 @@ from .ros2_msgs import msgdef
 
 TOPICS = {**MCAP_TOPICS, "/snn/phase": "snn_rat_msgs/msg/Phase", "/snn/avoidance": "snn_rat_msgs/msg/Avoidance"}
 LATCHED = ("/tf_static", "/arena", "/snn/phase")
-SOCKET_BUFFER = 4 * 1024 * 1024  # the pair's send buffer: ticks waiting for the publisher (the kernel may clamp it)
+SOCKET_BUFFER = 1024 * 1024  # the pair's buffers: ticks waiting for the publisher (the kernel may clamp it)
+MAX_MESSAGE = 192 * 1024     # the largest message sent (a tick is about 5 kB); fits a pair that a stock kernel clamps
+GONE = (errno.EPIPE, errno.ECONNRESET, errno.EBADF, errno.ENOTCONN)  # the publisher's end closed
 START_S = 60.0    # the longest the publisher may take to start and bind
-CLOSE_S = 30.0    # and to send what is queued and stop
+CLOSE_S = 15.0    # and to send what is queued and stop, in all
 DEFAULT_ADDRESS = "127.0.0.1:8765"
 
 
@@ -101,6 +106,7 @@ class LiveStream:
         self._last = None              # the previous tick's (t, truth, pose)
         self._seen = (-math.inf, -math.inf)  # the last scan's and frame's times
         self._closed = ""
+        self._pending: deque[bytes] = deque()  # control messages not yet sent, in order
 
     # ------------------------------------------------------------------ the run's side
 
@@ -183,29 +189,60 @@ class LiveStream:
     # ------------------------------------------------------------------ the pair of sockets
 
     def _send_tick(self, snap: _Snap) -> None:
-        """A tick for the publisher, never waited for: dropped and counted if its socket is full."""
+        """A tick for the publisher, never waited for: dropped and counted if the pair is
+        full, if a control message still waits to go (it must go first), if it is larger
+        than :data:`MAX_MESSAGE` or cannot be pickled."""
         if self.publisher_gone:
             return
-        try:
-            self.conn.send(pickle.dumps(("tick", snap), protocol=5))
-        except BlockingIOError:
+        if not self._flush():
             self.ticks_dropped += 1
-        except OSError:
-            self.publisher_gone = True
+            return
+        try:
+            data = pickle.dumps(("tick", snap), protocol=5)
+        except Exception:  # noqa: BLE001 - the stream must not end the run
+            self.ticks_dropped += 1
+            return
+        if len(data) > MAX_MESSAGE:
+            self.ticks_dropped += 1
+            return
+        self._send(data, count=True)
 
     def _control(self, op: tuple) -> None:
         """A message every later tick depends on (the frames, a phase, a latched topic):
-        sent whole, waiting at most a few seconds for the publisher to make room (it
-        always reads, whatever its clients do)."""
+        queued in order and sent as soon as the pair has room, never waited for; ticks
+        wait behind it (dropped and counted meanwhile)."""
         if self.publisher_gone:
             return
+        data = pickle.dumps(op, protocol=5)
+        if len(data) > MAX_MESSAGE:
+            raise ValueError(f"--live: a {op[0]!r} message of {len(data)} bytes is over {MAX_MESSAGE}")
+        self._pending.append(data)
+        self._flush()
+
+    def _flush(self) -> bool:
+        """Send the queued control messages; whether none is left."""
+        while self._pending and not self.publisher_gone:
+            if not self._send(self._pending[0], count=False):
+                return False
+            self._pending.popleft()
+        return not self._pending
+
+    def _send(self, data: bytes, count: bool) -> bool:
+        """One message without waiting: whether it went (a full pair: no; the publisher
+        gone, its end closed: no, and nothing is sent again)."""
         try:
-            self.conn.settimeout(5.0)
-            self.conn.send(pickle.dumps(op, protocol=5))
-        except OSError:  # a timeout too: a publisher that reads nothing for 5 s is not there
-            self.publisher_gone = True
-        finally:
-            self.conn.setblocking(False)
+            self.conn.send(data)
+            return True
+        except BlockingIOError:
+            if count:
+                self.ticks_dropped += 1
+            return False
+        except OSError as exc:
+            if exc.errno in GONE:
+                self.publisher_gone = True
+            elif count:
+                self.ticks_dropped += 1
+            return False
 
     def _hear(self) -> None:
         """What the publisher said since (whether a client subscribes), without waiting."""
@@ -232,15 +269,20 @@ class LiveStream:
         return f"ws://{'[' + host + ']' if ':' in host else host}:{self.port}"
 
     def close(self) -> str:
-        """Stop the publisher (it sends what is queued first) and say what was streamed."""
+        """Stop the publisher (it sends what is queued first) and say what was streamed;
+        a publisher that has not answered within :data:`CLOSE_S` is killed."""
         if self._closed:
             return self._closed
         clients = sent = dropped = None
-        if not self.publisher_gone:
-            try:
-                self.conn.settimeout(CLOSE_S)
-                self.conn.send(pickle.dumps(("close",), protocol=5))
+        deadline = time.monotonic() + CLOSE_S  # the run is over: waiting for the publisher is allowed now
+        try:
+            if not self.publisher_gone:
+                self.conn.settimeout(max(0.1, deadline - time.monotonic()))
+                for data in list(self._pending) + [pickle.dumps(("close",), protocol=5)]:
+                    self.conn.send(data)
+                self._pending.clear()
                 while True:
+                    self.conn.settimeout(max(0.1, deadline - time.monotonic()))
                     data = self.conn.recv(4096)
                     if not data:
                         break
@@ -248,14 +290,18 @@ class LiveStream:
                     if msg[0] == "stats":
                         clients, sent, dropped, self.publisher_rss_kb, self.publisher_cpu_s = msg[1:]
                         break
-            except OSError:
+        except OSError:
+            pass
+        finally:
+            self.conn.close()
+            try:
+                self.proc.wait(timeout=max(0.1, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
                 pass
-        self.conn.close()
-        try:
-            self.proc.wait(timeout=CLOSE_S)
-        except subprocess.TimeoutExpired:
-            self.proc.kill()
-            self.proc.wait()
+            finally:
+                if self.proc.poll() is None:
+                    self.proc.kill()
+                    self.proc.wait()
         where = f"live {self.host}:{self.port}"
         behind = f"; {self.ticks_dropped} ticks not streamed (the publisher fell behind)" if self.ticks_dropped else ""
         if clients is None:
@@ -372,14 +418,20 @@ def start_live(address: str = DEFAULT_ADDRESS, budget_bytes: int | None = None) 
             pass
     cmd = [sys.executable, "-m", "snn_rat.export.live_publisher", str(theirs.fileno()), host, str(port),
            str(budget_bytes or 0)]
-    proc = subprocess.Popen(cmd, pass_fds=(theirs.fileno(),), stdin=subprocess.DEVNULL,
-                            env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    proc = subprocess.Popen(cmd, pass_fds=(theirs.fileno(),), stdin=subprocess.DEVNULL, start_new_session=True,
+                            env={**os.environ, "PYTHONUNBUFFERED": "1"})  # a session of its own: no terminal's
+    # Ctrl-C or a job's SIGTERM reaches it; the run stops it, and it ends by itself when the run's end closes
     theirs.close()
     mine.settimeout(START_S)
     try:
         data = mine.recv(4096)
     except OSError:
         data = b""
+    except BaseException:  # Ctrl-C while it starts: it goes too
+        mine.close()
+        proc.kill()
+        proc.wait()
+        raise
     msg = pickle.loads(data) if data else None
     if msg is None or msg[0] != "ready":
         mine.close()

@@ -13,8 +13,9 @@ meanwhile, in order (:meth:`~snn_rat.export.live.LiveEncoder.apply`; it never wa
 read, so that a send of the loop wakes no process), tells the loop when the first client
 subscribes and when the last one leaves (``("subs", bool)``), and on ``("close",)``
 sends what is queued, closes every connection and answers ``("stats", clients, sent,
-dropped, peak_rss_kb, cpu_s)``.  It ignores SIGINT (Ctrl-C stops the run, and the run stops it)
-and ends by itself when the run's end of the pair closes.
+dropped, peak_rss_kb, cpu_s)``.  It runs in a session of its own and ignores SIGINT (Ctrl-C
+stops the run, and the run stops it), and ends by itself when the run's end of the pair
+closes.  A message it cannot encode is logged and lost alone.
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ import time
 from collections import deque
 
 from .live import LiveEncoder
-from .live_server import BUDGET_BYTES, LiveError, LiveServer
+from .live_server import BUDGET_BYTES, LiveError, LiveServer, log
 
 POLL_S = 0.02  # the publisher reads what the loop sent every POLL_S (s): the loop's sends never wake it
 NICE = 10      # the publisher's niceness (os.nice): below the run's processes
@@ -46,10 +47,13 @@ def _drain(conn: socket.socket, buf: bytearray, view: memoryview, encoder: LiveE
             return False
         if n == 0:  # the run's end closed: it ended without a word
             return False
-        op = pickle.loads(view[:n])
-        if op[0] == "close":
-            return False
-        pending.extend(encoder.apply(op, server.subscribed))
+        try:
+            op = pickle.loads(view[:n])
+            if op[0] == "close":
+                return False
+            pending.extend(encoder.apply(op, server.subscribed))
+        except Exception:  # noqa: BLE001 - one bad message loses itself, not the stream
+            log.exception("live: a message from the run could not be encoded")
 
 
 def serve(conn: socket.socket, host: str, port: int, budget: int) -> int:
@@ -89,7 +93,10 @@ def serve(conn: socket.socket, host: str, port: int, budget: int) -> int:
         while _drain(conn, buf, view, encoder, pending, server):
             subs = bool(server.subscribed)
             if subs != told:
-                say("subs", subs)
+                try:
+                    say("subs", subs)
+                except OSError:  # the run's end closed
+                    break
                 told = subs
             time.sleep(POLL_S)
     finally:

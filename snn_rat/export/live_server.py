@@ -44,6 +44,7 @@ IDLE_S = 0.25          # how often while no client subscribes (the latched topic
 BUDGET_BYTES = 1_000_000  # per client: the most its queue holds before the oldest is dropped
 MAX_FRAMES = 2_000        # (about 6 s of the default run's stream, either way)
 BATCH = 64             # frames written to a client at once
+BATCH_BYTES = 64 * 1024  # and at most about this many bytes
 SEND_BUFFER = 256 * 1024  # the kernel's send buffer of a client's socket: a slow client queues here, bounded
 EXTRA = "live"         # the optional dependencies' name in pyproject.toml
 log = logging.getLogger("snn_rat.live")
@@ -248,6 +249,12 @@ class LiveServer:
             pass
         finally:
             writer.cancel()
+            try:
+                await writer
+            except BaseException:  # noqa: BLE001 - its own end: cancelled, or the broken connection
+                pass
+            client.stats.dropped += len(client.queue)  # what it had not been sent yet: lost
+            client.queue.clear()
             self.clients.discard(client)
             self.left.append(client.stats)
             self._resubscribed()
@@ -260,14 +267,19 @@ class LiveServer:
             await client.wake.wait()
             client.wake.clear()
             while client.queue:
-                batch = []
-                while client.queue and len(batch) < BATCH:
+                batch, size = [], 0
+                while client.queue and len(batch) < BATCH and size < BATCH_BYTES:
                     frame = client.queue.popleft()
                     client.bytes -= len(frame)
+                    size += len(frame)
                     batch.append(frame)
-                async with ws.send_context():  # websockets' own way to write several frames at once
-                    for frame in batch:
-                        ws.protocol.send_binary(frame)
+                try:
+                    async with ws.send_context():  # websockets' own way to write several frames at once
+                        for frame in batch:
+                            ws.protocol.send_binary(frame)
+                except BaseException:  # the connection broke, or the writer was stopped: never sent
+                    client.stats.dropped += len(batch)
+                    raise
                 client.stats.sent += len(batch)
 
     def _request(self, client: _Client, raw) -> str | None:
