@@ -432,13 +432,13 @@ def test_the_loop_side_never_waits_and_never_raises():
         stream = live.LiveStream(mine, proc, "127.0.0.1", 0)
         n = 0
         while stream.ticks_dropped == 0:  # fill the pair: the publisher reads nothing
-            stream._send_tick(live._Snap(t=float(n), counts=np.zeros(16), weights=np.zeros(1000)))
+            stream._send_tick(live.TickValues(t=float(n), counts=np.zeros(16), weights=np.zeros(1000)))
             n += 1
         t0 = time.perf_counter()
         stream._control(("phase", {"names": ("a",), "labels": []}))
         assert time.perf_counter() - t0 < 0.5 and len(stream._pending) == 1  # queued, not waited for
         dropped = stream.ticks_dropped
-        stream._send_tick(live._Snap(t=-1.0))
+        stream._send_tick(live.TickValues(t=-1.0))
         assert stream.ticks_dropped == dropped + 1  # behind the control message: dropped
         theirs.setblocking(False)
         got = []
@@ -447,7 +447,7 @@ def test_the_loop_side_never_waits_and_never_raises():
                 got.append(pickle.loads(theirs.recv(1 << 20)))
             except BlockingIOError:
                 break
-        stream._send_tick(live._Snap(t=-2.0))  # room again: the control message goes first, then the tick
+        stream._send_tick(live.TickValues(t=-2.0))  # room again: the control message goes first, then the tick
         while True:
             try:
                 got.append(pickle.loads(theirs.recv(1 << 20)))
@@ -457,11 +457,11 @@ def test_the_loop_side_never_waits_and_never_raises():
         assert [m[1].t for m in got[:-2]] == [float(i) for i in range(len(got) - 2)]  # in order, none lost unsaid
         assert len(got) - 2 + (stream.ticks_dropped - 1) == n  # every tick sent or counted
         dropped = stream.ticks_dropped
-        stream._send_tick(live._Snap(t=0.0, cam=(0.0, bytes(live.MAX_MESSAGE + 1))))  # too large
-        stream._send_tick(live._Snap(t=0.0, event={"f": lambda: None}))               # cannot be pickled
+        stream._send_tick(live.TickValues(t=0.0, cam=(0.0, bytes(live.MAX_MESSAGE + 1))))  # too large
+        stream._send_tick(live.TickValues(t=0.0, event={"f": lambda: None}))               # cannot be pickled
         assert stream.ticks_dropped == dropped + 2 and not stream.publisher_gone
         theirs.close()
-        stream._send_tick(live._Snap(t=1.0))
+        stream._send_tick(live.TickValues(t=1.0))
         stream._control(("phase", {}))
         assert stream.publisher_gone
     finally:

@@ -14,7 +14,8 @@ twist of each odometry is the difference of the last two ticks.
 
 **The loop never waits, and shares no interpreter with the stream.**  The encoding and
 the server run in a process of their own, the publisher
-(:mod:`snn_rat.export.live_publisher`: :class:`LiveEncoder` and
+(:mod:`snn_rat.export.live_publisher`: its
+:class:`~snn_rat.export.live_publisher.LiveEncoder` and
 :class:`~snn_rat.export.live_server.LiveServer`).  :class:`LiveStream` is what the loop
 calls (:meth:`~LiveStream.phase_start`, :meth:`~LiveStream.tick`,
 :meth:`~LiveStream.phase_end`); with no client subscribed a tick costs a few comparisons
@@ -38,13 +39,8 @@ import socket
 import subprocess
 import sys
 
-import numpy as np
-
-from ..core.angles import wrap_angle
-from . import cdr
 from .live_server import Channel, LiveError, parse_address, require_websockets
-from .mcap import (TOPICS as MCAP_TOPICS, UNKNOWN, ZERO9, arena_markers, image_message, odometry, scan_message,
-                   sensor_links, spikes_message, tf_message, transform, weights_message, header)
+from .mcap import TOPICS as MCAP_TOPICS, arena_markers, header, sensor_links, transform
 from .ros2_msgs import msgdef
 
 TOPICS = {**MCAP_TOPICS, "/snn/phase": "snn_rat_msgs/msg/Phase", "/snn/avoidance": "snn_rat_msgs/msg/Avoidance"}
@@ -57,7 +53,8 @@ CLOSE_S = 15.0    # and to send what is queued and stop, in all
 DEFAULT_ADDRESS = "127.0.0.1:8765"
 
 
-def _ns(t: float) -> int:
+def log_ns(t: float) -> int:
+    """Robot time ``t`` (s) as a message's log time (ns)."""
     return int(round(t * 1e9))
 
 
@@ -66,7 +63,7 @@ def channels() -> list[Channel]:
     return [Channel(i + 1, topic, typ, msgdef(typ), topic in LATCHED) for i, (topic, typ) in enumerate(TOPICS.items())]
 
 
-class _Snap:
+class TickValues:
     """One tick as the loop saw it (pickled to the publisher, encoded there)."""
 
     __slots__ = ("t", "t0", "truth", "odom", "pose", "prev", "weights", "counts", "t_prev", "imu", "scan",
@@ -80,8 +77,8 @@ class _Snap:
         return _snap, tuple(getattr(self, k) for k in self.__slots__)
 
 
-def _snap(*values) -> _Snap:
-    return _Snap(**dict(zip(_Snap.__slots__, values)))
+def _snap(*values) -> TickValues:
+    return TickValues(**dict(zip(TickValues.__slots__, values)))
 
 
 class LiveStream:
@@ -156,7 +153,7 @@ class LiveStream:
         if new_cam:
             rec = sensors
             jpeg = rec.frames[-1] if rec is not None and rec.camera_t and rec.camera_t[-1] == cam.t else cam.image
-        snap = _Snap(t=t, t0=self.offset, truth=truth, pose=pose, prev=last, weights=weights, counts=counts_prev,
+        snap = TickValues(t=t, t0=self.offset, truth=truth, pose=pose, prev=last, weights=weights, counts=counts_prev,
                      odom=(float(ticks["odom_x"][k]), float(ticks["odom_y"][k]), float(ticks["odom_yaw"][k])),
                      t_prev=last[0] if last else None, imu=(obs.imu.t, obs.imu.accel, obs.imu.gyro),
                      scan=(scan.t, scan.ranges, scan.angles) if new_scan else None,
@@ -170,14 +167,14 @@ class LiveStream:
         if self._times and self.subscribed:
             t_last = self._last[0]
             imu = (last_obs.imu.t, last_obs.imu.accel, last_obs.imu.gyro) if last_obs is not None else None
-            self._send_tick(_Snap(t0=self.offset, counts=counts_last, t_prev=t_last, imu=imu))
+            self._send_tick(TickValues(t0=self.offset, counts=counts_last, t_prev=t_last, imu=imu))
         if self._times:
             step = self._times[1] - self._times[0] if len(self._times) > 1 else 0.0
             self.offset += float(self._tl + step)
         self._times = []
 
     def _latch(self, topic: str, t: float, msg: dict) -> None:
-        self._control(("latch", topic, _ns(t), msg))
+        self._control(("latch", topic, log_ns(t), msg))
 
     def _phase_messages(self, t: float) -> None:
         p = self._phase
@@ -188,7 +185,7 @@ class LiveStream:
 
     # ------------------------------------------------------------------ the pair of sockets
 
-    def _send_tick(self, snap: _Snap) -> None:
+    def _send_tick(self, snap: TickValues) -> None:
         """A tick for the publisher, never waited for: dropped and counted if the pair is
         full, if a control message still waits to go (it must go first), if it is larger
         than :data:`MAX_MESSAGE` or cannot be pickled."""
@@ -312,94 +309,6 @@ class LiveStream:
                             f"{dropped} dropped for slow clients{behind}; publisher peak RSS "
                             f"{self.publisher_rss_kb / 1024:.1f} MB, CPU {self.publisher_cpu_s:.1f} s")
         return self._closed
-
-
-class LiveEncoder:
-    """The publisher's side: the messages of each thing the loop sent, CDR-encoded, as
-    ``(channel_id, log_ns, payload)`` for the channels someone subscribes to."""
-
-    def __init__(self):
-        self.channels = channels()
-        self.ids = {c.topic: c.id for c in self.channels}
-        self.enc = {topic: cdr.encoder(typ) for topic, typ in TOPICS.items()}
-        self.frames = {"lidar": "lidar_link", "camera": "camera_link", "imu": "imu_link"}
-        self.lidar_cfg: dict = {}
-        self.phase: dict = {}
-
-    def apply(self, op: tuple, subs) -> list[tuple[int, int, bytes]]:
-        """One message from the loop (``begin``, ``phase``, ``latch``, ``tick``) -> its
-        messages on the channels in ``subs`` (a latched topic's always: it is kept for
-        clients that come later)."""
-        kind = op[0]
-        out: list = []
-        if kind == "tick":
-            self._encode(op[1], subs, out)
-        elif kind == "latch":
-            _, topic, ns, msg = op
-            out.append((self.ids[topic], ns, self.enc[topic](msg)))
-        elif kind == "phase":
-            self.phase = op[1]
-        elif kind == "begin":
-            self.frames, self.lidar_cfg = op[1], op[2]
-        return out
-
-    def _encode(self, s: _Snap, subs, out: list) -> None:
-        """The messages of one queued tick, in the MCAP file's order: the IMU samples, the
-        scan and the frame, the transforms and odometries, the last tick's spikes, the
-        weights, the avoidance."""
-        ids, enc, frames = self.ids, self.enc, self.frames
-
-        def emit(topic, t, msg):
-            out.append((ids[topic], _ns(t), enc[topic](msg)))
-
-        if s.imu is not None and ids["/imu"] in subs:
-            it, acc, gyr = s.imu  # as the run records them: float32
-            acc, gyr = np.asarray(acc, np.float32).reshape(-1, 3), np.asarray(gyr, np.float32).reshape(-1, 3)
-            ns = [_ns(s.t0 + float(x)) for x in it]
-            payloads = cdr.imu_samples([divmod(n, 1_000_000_000) for n in ns], frames["imu"], acc, gyr, UNKNOWN, ZERO9)
-            out.extend((ids["/imu"], n, p) for n, p in zip(ns, payloads))
-        if s.scan is not None and ids["/scan"] in subs:
-            ts = s.t0 + float(s.scan[0])
-            emit("/scan", ts, scan_message(ts, frames["lidar"], s.scan[2], np.asarray(s.scan[1], np.float32).tolist(),
-                                           self.lidar_cfg, float(self.lidar_cfg.get("period_s", 0.1))))
-        if s.cam is not None and ids["/camera/image/compressed"] in subs:
-            ts, data = s.t0 + float(s.cam[0]), s.cam[1]
-            if not isinstance(data, bytes):
-                from ..perception.color import encode_jpeg
-
-                data = encode_jpeg(data, 90)
-            emit("/camera/image/compressed", ts, image_message(ts, frames["camera"], data))
-        if s.truth is not None:
-            self._pose_messages(s, subs, emit)
-        names = self.phase.get("names", ())
-        if s.counts is not None and ids["/snn/spikes"] in subs:
-            idx = np.repeat(np.arange(len(s.counts)), np.asarray(s.counts).astype(np.int64)).tolist()
-            emit("/snn/spikes", s.t_prev, spikes_message(s.t_prev, names, idx, [s.t_prev] * len(idx)))
-        if s.weights is not None and ids["/snn/weights"] in subs:
-            emit("/snn/weights", s.t, weights_message(s.t, list(self.phase.get("labels", ())), s.weights.tolist()))
-        if s.event is not None and ids["/snn/avoidance"] in subs:
-            ev = s.event
-            emit("/snn/avoidance", s.t, {"header": header(s.t, ""), "phase": str(ev.get("phase", "")),
-                                         "cause": str(ev.get("cause", "")), "x": float(ev["x"]), "y": float(ev["y"]),
-                                         "yaw": float(ev["yaw"]), "motion_spikes": int(ev.get("motion_spikes", 0))})
-
-    def _pose_messages(self, s: _Snap, subs, emit) -> None:
-        """``/tf`` and both odometries of a tick, each twist from the tick before."""
-        period = s.t - s.prev[0] if s.prev else 0.0
-        t = s.t
-        if self.ids["/tf"] in subs:
-            emit("/tf", t, tf_message(t, s.odom, s.pose))
-        for topic, child, now, before in (("/odometry/estimate", "base_link", s.pose, s.prev and s.prev[2]),
-                                          ("/odometry/truth", "base_link_truth", s.truth, s.prev and s.prev[1])):
-            if self.ids[topic] not in subs:
-                continue
-            v = w = 0.0
-            if before and period > 0:
-                x, y, yaw = now
-                dx, dy = x - before[0], y - before[1]
-                v = (dx * math.cos(yaw) + dy * math.sin(yaw)) / period
-                w = wrap_angle(yaw - before[2]) / period
-            emit(topic, t, odometry(t, child, *now, v, w))
 
 
 def start_live(address: str = DEFAULT_ADDRESS, budget_bytes: int | None = None) -> LiveStream:
