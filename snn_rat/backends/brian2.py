@@ -73,9 +73,10 @@ gain : 1 (constant)
 r : 1
 tr : second
 taur : second (constant)
+decay : 1 (constant)
 """
 ERROR_ON_PRE = """
-w = w + learning * err * (clip(w + eta * (gain * r * exp(-(t - tr) / taur) - y), w_min, w_max) - w)
+w = w + learning * err * (clip(w + eta * (gain * r * exp(-(t - tr) / taur) - y - decay * w), w_min, w_max) - w)
 """
 TEACHER_ON_PRE = """
 r_post = r_post * exp(-(t - tr_post) / taur_post) + 1
@@ -237,6 +238,7 @@ class Brian2Backend:
                 self.S.err[k] = 1
                 self.S.gain[k] = p.gain
                 self.S.taur[k] = p.tau_teacher_s * b2.second
+                self.S.decay[k] = p.decay
                 teach.append((self.index[p.teacher], k))
             else:
                 self.S.plastic[k] = 1

@@ -264,18 +264,19 @@ def _rule(p, dt_s: float) -> dict:
 
 def _error_rule(p, dt_s: float) -> dict:
     """One plastic synapse's error-driven rule (:mod:`snn_rat.model.error_rule`)."""
+    decay = f" - {_eta_str(p.eta * p.decay)}*x0*w" if p.decay else ""
     return {
         "rule": "error", "pre": p.pre, "post": p.post, "node": f"{p.pre}_to_{p.post}",
         "teacher": p.teacher, "eta": p.eta, "gain": p.gain, "tau_teacher_s": p.tau_teacher_s,
-        "tau_post_s": p.tau_post_s, "w_min": p.w_min, "w_max": p.w_max,
-        "rate_form": "dw/dt = eta * nu_pre * (gain * tau_teacher * nu_teacher - tau_post * nu_post)",
+        "tau_post_s": p.tau_post_s, "decay": p.decay, "w_min": p.w_min, "w_max": p.w_max,
+        "rate_form": "dw/dt = eta * nu_pre * (gain * tau_teacher * nu_teacher - tau_post * nu_post - decay * w)",
         "spike_form": "r += 1 per teacher spike, y += 1 per post spike (traces decaying with tau_teacher_s, "
                       "tau_post_s); at each pre spike, after the teacher's spikes of the step and before "
-                      "the post's: w += eta*(gain*r - y)",
-        "sum_of_products": "dw = eta*gain*x0*r - eta*x0*y1",
+                      "the post's: w += eta*(gain*r - y - decay*w)",
+        "sum_of_products": "dw = eta*gain*x0*r - eta*x0*y1 - eta*decay*x0*w",
         "sum_of_products_terms": "x0: pre spike in this step; r: third-factor trace of the teacher's spikes "
-                                 "(tau_teacher_s); y1: post trace (tau_post_s)",
-        "lava_loihi2": f"Loihi3FLearningRule(dw='{_eta_str(p.eta * p.gain)}*x0*y2 - {_eta_str(p.eta)}*x0*y1', "
+                                 "(tau_teacher_s); y1: post trace (tau_post_s); w: the weight",
+        "lava_loihi2": f"Loihi3FLearningRule(dw='{_eta_str(p.eta * p.gain)}*x0*y2 - {_eta_str(p.eta)}*x0*y1{decay}', "
                        f"t_epoch=1); y1, y2 sent each step by the post neuron (a LearningLIF whose process model sends them: y1 its trace, "
                        f"tau {p.tau_post_s / dt_s:g} steps; y2 its teacher's, tau {p.tau_teacher_s / dt_s:g} "
                        f"steps, the teacher's spikes through a Dense into a_third_factor_in, one step late)",

@@ -108,11 +108,12 @@ class OjaSpec:
     ``tau_pre_s``/``tau_post_s``, s).
 
     ``rule = "error"`` (:mod:`snn_rat.model.error_rule`): at each pre spike
-    ``w += eta (gain r - y)``, ``r`` the trace of the ``teacher`` neuron's spikes (time
-    constant ``tau_teacher_s``, s: the third factor, e.g. the bump's vibration) and ``y``
-    the post trace; the post neuron's own response is the prediction, so the weight stops
-    growing when it predicts the teacher and falls when the teacher stays away
-    (``tau_pre_s`` is not used).
+    ``w += eta (gain r - y - decay w)``, ``r`` the trace of the ``teacher`` neuron's
+    spikes (time constant ``tau_teacher_s``, s: the third factor, e.g. the bump's
+    vibration) and ``y`` the post trace; the post neuron's own response, and with
+    ``decay > 0`` the cue's own weight, are the prediction, so the weight stops growing
+    when they predict the teacher and falls when the teacher stays away, below the post
+    neuron's threshold too when ``decay > 0`` (``tau_pre_s`` is not used).
 
     Either way the weight is kept within ``[w_min, w_max]``."""
 
@@ -127,8 +128,9 @@ class OjaSpec:
     teacher: str | None = None     # "error" only: the neuron whose spikes are the teaching signal
     gain: float = 1.0              # "error" only: the target, gain x the teacher's trace
     tau_teacher_s: float = 0.5     # "error" only: the teacher trace's time constant (s)
+    decay: float = 0.0             # "error" only: the cue's own weight in the prediction (per pre spike)
     # keys added after runs were hashed: left out of the hash at their defaults
-    HASH_NEUTRAL = {"teacher": None, "gain": 1.0, "tau_teacher_s": 0.5}
+    HASH_NEUTRAL = {"teacher": None, "gain": 1.0, "tau_teacher_s": 0.5, "decay": 0.0}
 
     def validate(self, check) -> None:
         check.that(self.rule in RULES, "rule", f"must be one of {RULES} (got {self.rule!r})")
@@ -138,6 +140,7 @@ class OjaSpec:
             check.that(self.teacher is not None, "teacher",
                        "must name the neuron whose spikes teach an 'error' rule (e.g. \"vibration\")")
             check.positive(self, "gain")
+            check.non_negative(self, "decay")
         else:
             for key, default in self.HASH_NEUTRAL.items():
                 check.that(getattr(self, key) == default, key,

@@ -173,16 +173,19 @@ class FixedPointBackend:
             j = int(c.post[k])
             lo, hi = self._mantissa_range(c.group[k])
             step = 2.0 ** self._e[k] / self._scale[k]   # one mantissa step in w
-            # Oja: dm = A X - B Y m at a post spike; error rule: dm = A R - B Y at a pre spike
+            # Oja: dm = A X - B Y m at a post spike; error rule: dm = A R - B Y - C m at a pre spike
             unit = self._beta[j] * p["eta"] * self.S / (2.0 ** self._e[k] * self._impulse)  # dw = eta -> dm
             a_m, a_s = coefficient(unit * p.get("gain", 1.0), self.fmt.coefficient_bits)
             b_m, b_s = coefficient(p["eta"] / self._impulse if p["rule"] == "oja" else unit,
                                    self.fmt.coefficient_bits)
-            shift = max(0, -a_s, -b_s)
+            # the error rule's decay: dw = -eta decay w -> dm = -C m
+            c_m, c_s = coefficient(p["eta"] * p.get("decay", 0.0), self.fmt.coefficient_bits)
+            shift = max(0, -a_s, -b_s, -c_s if c_m else 0)
             if shift > 62:
                 raise ValueError(f"plastic synapse {k}: the learning rule's coefficients need a {shift}-bit "
                                  f"accumulator; raise fixed_point.coefficient_bits or eta")
-            self._coef.append({"a": a_m << (a_s + shift), "b": b_m << (b_s + shift), "shift": shift,
+            self._coef.append({"a": a_m << (a_s + shift), "b": b_m << (b_s + shift),
+                               "c": c_m << (c_s + shift) if c_m else 0, "shift": shift,
                                "lo": max(lo, math.ceil(p["w_min"] / step - 1e-9)),
                                "hi": min(hi, math.floor(p["w_max"] / step + 1e-9)),
                                "pre": int(c.pre[k]), "post": j, "k": k, "error": p["rule"] == "error",
@@ -355,7 +358,8 @@ class FixedPointBackend:
             X[q] = min(X[q] + imp, tmax)
         if co["pre"] in fired:
             k = co["k"]
-            dm = shift_round(co["a"] * X[q] - co["b"] * Y[q], co["shift"], self.fmt.rounding, self._rng)
+            dm = shift_round(co["a"] * X[q] - co["b"] * Y[q] - co["c"] * self._m[k], co["shift"],
+                             self.fmt.rounding, self._rng)
             if dm:
                 m = min(max(self._m[k] + dm, co["lo"]), co["hi"])
                 self._m[k] = m

@@ -30,7 +30,7 @@ class NirCircuit:
     group: tuple[str, ...]
     weights: np.ndarray
     plastic: tuple[dict, ...]      # each: synapse index k, rule, eta, tau_pre_s, tau_post_s, w_min, w_max;
-                                   # an "error" rule also teacher (neuron index), gain, tau_teacher_s
+                                   # an "error" rule also teacher (neuron index), gain, tau_teacher_s, decay
 
 
 def _plastic_entry(k: int, rule: dict, names: tuple[str, ...]) -> dict:
@@ -45,7 +45,7 @@ def _plastic_entry(k: int, rule: dict, names: tuple[str, ...]) -> dict:
             raise ValueError(f"NIR graph: the error rule of {rule['pre']}->{rule['post']} names teacher "
                              f"{rule.get('teacher')!r}, which is no neuron of the graph")
         entry.update(teacher=names.index(rule["teacher"]), gain=float(rule["gain"]),
-                     tau_teacher_s=float(rule["tau_teacher_s"]))
+                     tau_teacher_s=float(rule["tau_teacher_s"]), decay=float(rule.get("decay", 0.0)))
     else:
         raise ValueError(f"NIR graph: plastic synapse {rule['pre']}->{rule['post']} has rule {kind!r}; the "
                          f"fixed_point backend runs 'oja' and 'error'")

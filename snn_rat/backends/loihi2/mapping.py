@@ -113,6 +113,9 @@ def map_circuit(nir_circuit, inputs: str = "spikes", max_vth: int = (1 << VTH_BI
         if p["rule"] not in ("oja", "error"):
             raise ValueError(f"the loihi2 preset maps Oja's rule and the error rule; plastic synapse "
                              f"{c.names[c.pre[p['k']]]}->{c.names[c.post[p['k']]]} has rule {p['rule']!r}")
+        if p.get("decay", 0.0):
+            raise ValueError(f"the loihi2 preset does not map the error rule's decay term yet; plastic synapse "
+                             f"{c.names[c.pre[p['k']]]}->{c.names[c.post[p['k']]]} has decay {p['decay']:g}")
     sources, groups = _group_neurons(c, plastic, inputs)
     _check_lif_groups(c, groups)
     conns = _connections(c, plastic, sources, groups)
