@@ -86,6 +86,40 @@ def test_extinction_the_weight_falls_without_the_teacher_where_oja_keeps_it():
     assert ws_oja[-1] > 1.0                    # Oja's rule has no error term: it does not extinguish
 
 
+def test_with_decay_the_brian2_synapse_follows_the_reference_and_extinguishes_below_threshold():
+    """The cue's own weight in the prediction (``decay``): Brian2 against the reference
+    event by event; without the teacher the weight falls on past the one at which ``cr``
+    stops firing, where with ``decay = 0`` it stops there."""
+    b = Brian2Backend(circuit(decay=5.0), tick_period_s=0.05)
+    b.reset(learning=True)
+    ws, (i, t) = run(b, 12)
+    times = {k: t[i == k] for k in (CS, US, CR)}
+    assert all(len(v) > 20 for v in times.values())
+    pre_t, w_ref = error_spikes(0.3, times[CS], times[US], times[CR], ETA, 0.5, 0.5, 1.0, 0.0, 3.0, decay=5.0)
+    for second, w in enumerate(ws, start=1):
+        k = np.searchsorted(pre_t, second - 1e-9) - 1
+        assert w == pytest.approx(w_ref[k], abs=1e-9)
+    # a weight that no longer fires cr (0.3: cs alone stays below threshold), no teacher:
+    # with decay 0 nothing changes; with decay 5 it falls on towards w_min
+    ends = {}
+    for decay in (0.0, 5.0):
+        b = Brian2Backend(circuit(decay=decay), tick_period_s=0.05)
+        b.reset(weights=np.array([0.3]), learning=True)
+        ws, (i, t) = run(b, 10, teach=False)
+        assert np.sum(i == CR) == 0 and np.sum(i == CS) > 500
+        ends[decay] = ws[-1]
+    assert ends[0.0] == 0.3
+    assert ends[5.0] < 0.1
+
+
+def test_the_rate_form_with_decay_falls_without_teacher_or_response():
+    w = error_rate(0.5, [40.0] * 10, [0.0] * 10, [0.0] * 10, 0.1, ETA, 0.5, 0.5, decay=5.0)
+    assert np.all(np.diff(w) < 0)
+    assert w[-1] == pytest.approx(0.5 * np.prod([1 - 0.1 * ETA * 40.0 * 5.0] * 10))
+    # a cue absent learns and unlearns nothing
+    assert np.all(error_rate(0.5, [0.0] * 10, [0.0] * 10, [0.0] * 10, 0.1, ETA, 0.5, 0.5, decay=5.0) == 0.5)
+
+
 def test_the_rate_form_is_rescorla_wagner():
     # no teacher, the post neuron silent: nothing changes; a cue absent learns nothing
     w = error_rate(0.5, [40.0] * 10, [0.0] * 10, [0.0] * 10, 0.1, ETA, 0.5, 0.5)
@@ -98,11 +132,12 @@ def test_the_rate_form_is_rescorla_wagner():
     assert up[-1] > 0.5 > down[-1]
 
 
-def test_the_fixed_point_backend_runs_the_rule_as_brian2_does():
+@pytest.mark.parametrize("decay", [0.0, 5.0])
+def test_the_fixed_point_backend_runs_the_rule_as_brian2_does(decay):
     from snn_rat.backends.fixed_point import FixedPointBackend, FixedPointFormat
     from snn_rat.export.nir import roundtrip
 
-    spec = circuit()
+    spec = circuit(decay=decay)
     b = Brian2Backend(spec, tick_period_s=0.05)
     b.reset(learning=True)
     f = FixedPointBackend(spec, graph=roundtrip(spec), tick_period_s=0.05,
