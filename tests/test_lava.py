@@ -89,11 +89,13 @@ def test_preset_and_lava_agree_on_every_plastic_synapse_of_the_spatial_memory_ci
     assert np.any(w[-1] > w[0])                                         # a place learned the bump
 
 
-def test_preset_and_lava_agree_step_for_step_on_the_error_rule(tmp_path):
+@pytest.mark.parametrize("decay", [0.0, 1.2])
+def test_preset_and_lava_agree_step_for_step_on_the_error_rule(tmp_path, decay):
     """The error rule (a Loihi3FLearningRule, the teacher's spikes into the post neuron's
-    third-factor input): cs plastic onto cr, us the teacher, 6 s of the preset's own
-    closed-loop spikes of cs and us replayed in Lava and in the preset; every spike at the
-    same step, the integer weight the same after every step, and it both rises and falls."""
+    third-factor input; with a decay, its ``C x0 y3 w`` term and the post neuron's constant
+    y3): cs plastic onto cr, us the teacher, 6 s of the preset's own closed-loop spikes of
+    cs and us replayed in Lava and in the preset; every spike at the same step, the
+    integer weight the same after every step, and it both rises and falls."""
     from snn_rat.backends.fixed_point import parse_nir
     from snn_rat.backends.lava_env import run_bridge
     from snn_rat.backends.loihi2 import Loihi2Backend, input_raster, map_circuit, replay
@@ -101,7 +103,7 @@ def test_preset_and_lava_agree_step_for_step_on_the_error_rule(tmp_path):
     from snn_rat.export.nir import roundtrip
     from snn_rat.model.circuit import CircuitSpec
 
-    rule = {"rule": "error", "teacher": "us", "eta": 0.002, "w_min": 0.0, "w_max": 3.0}
+    rule = {"rule": "error", "teacher": "us", "eta": 0.002, "w_min": 0.0, "w_max": 3.0, "decay": decay}
     spec = build(CircuitSpec, {"name": "t", "dt_s": 0.001, "neurons": [{"name": "cs"}, {"name": "us"}, {"name": "cr"}],
                                "synapses": [{"pre": "cs", "post": "cr", "weight": 0.3}],
                                "plastic": [{"pre": "cs", "post": "cr", **rule}]}, "test circuit")
@@ -123,6 +125,8 @@ def test_preset_and_lava_agree_step_for_step_on_the_error_rule(tmp_path):
     assert np.array_equal(lava["spikes"]["cr"], mine["spikes"]["cr"])
     w_mine, w_lava = mine["weights"]["cs_to_cr"], lava["weights"]["cs_to_cr"]
     assert np.array_equal(w_lava, w_mine)
+    rule = next(d.rule for d in circuit.denses if d.rule is not None)
+    assert ("* y3 * w" in rule.dw) == (decay > 0) and circuit.lif("cr").y3 == rule.y3
     w = w_mine[:, 0, 0]
     # the teacher in seconds 0 and 4: learned, unlearned, learned again, unlearned again
     assert w[999] > 2 * w[0] and w[3999] < w[0] and w[4999] > w[3999] + 20 and w[5999] < w[4999]

@@ -361,11 +361,27 @@ def test_the_error_rule_maps_to_a_three_factor_rule_with_the_teacher_on_the_thir
     assert replayed.sources[teach.pre] == ("us",) and teach.weights.tolist() == [[1]]
 
 
-def test_the_error_rule_learns_with_the_teacher_and_unlearns_without_it_near_the_fixed_point_backend():
+def test_the_error_rules_decay_maps_to_a_product_with_a_constant_y3():
+    from snn_rat.backends.loihi2.rules import decay_literal
+
+    spec = _error_circuit(decay=1.2)
+    c = map_circuit(parse_nir(roundtrip(spec)), inputs="lif")
+    r = next(d for d in c.denses if d.rule is not None).rule
+    assert r.dw.endswith(f" - {r.c_mant}*2^{r.c_exp} * x0 * y3 * w") and c.lif("cr").y3 == r.y3 > 0
+    assert r.decay_eff == pytest.approx(1.2, rel=0.02)          # m y3 2^(e - 5) / eta
+    m, e, y3 = decay_literal(24 * 1e-4)                           # the conditioning circuit's
+    assert m * y3 * 2.0 ** (e - 5) == pytest.approx(24 * 1e-4, rel=0.02) and 1 <= y3 <= 127
+    assert decay_literal(24 * 1e-4, y3=y3) == (m, e, y3)
+    no_decay = map_circuit(parse_nir(roundtrip(_error_circuit())), inputs="lif")
+    assert no_decay.lif("cr").y3 == 0 and "y3" not in next(d for d in no_decay.denses if d.rule).rule.dw
+
+
+@pytest.mark.parametrize("decay", [0.0, 1.2])
+def test_the_error_rule_learns_with_the_teacher_and_unlearns_without_it_near_the_fixed_point_backend(decay):
     from snn_rat.backends.fixed_point import FixedPointBackend, FixedPointFormat
     from snn_rat.backends.loihi2 import Loihi2Backend
 
-    spec = _error_circuit()
+    spec = _error_circuit(decay=decay)
     g = roundtrip(spec)
     b = Loihi2Backend(spec, graph=g, tick_period_s=0.05, seed=0)
     b.reset(learning=True)

@@ -41,7 +41,8 @@ def error_lif_classes() -> tuple:
     process model (Lava's ``LIF`` arithmetic, ``PyLifModelBitAcc``) also keeps two 7-bit
     traces and sends them to its ``LearningDense`` each step: ``y2``, its teacher's (the
     third-factor input ``a_third_factor_in``, a ``Dense`` of the teacher's spikes, adds to
-    it), and ``y1``, its own (sent before its own spike of the step is added).  Lava 0.10's
+    it), and ``y1``, its own (sent before its own spike of the step is added); and, when
+    its rules have a decay term, a constant ``y3`` (``LifProcess.y3``).  Lava 0.10's
     own ``PyLearningLIFModelFixed`` reads no third factor and sends no trace (its ``run_spk``
     is ``LIF``'s), so the neuron's trace program is this model; the decays are those of
     Lava's traces (``floor(q)`` plus 1 when the draw is below ``q``'s fraction), with
@@ -54,8 +55,9 @@ def error_lif_classes() -> tuple:
         class ErrorLIF(LearningLIF):
             """A ``LearningLIF`` sending its own trace (y1) and its teacher's (y2)."""
 
-            def __init__(self, *, y1_tau: int, y2_tau: int, trace_seed: int, **kwargs):
-                super().__init__(y1_tau=y1_tau, y2_tau=y2_tau, trace_seed=trace_seed, **kwargs)
+            def __init__(self, *, y1_tau: int, y2_tau: int, trace_seed: int, y3_value: int = 0, **kwargs):
+                super().__init__(y1_tau=y1_tau, y2_tau=y2_tau, trace_seed=trace_seed, y3_value=y3_value,
+                                 **kwargs)
 
         _ERROR_LIF = (ErrorLIF, _error_lif_model(ErrorLIF))
     return _ERROR_LIF
@@ -82,6 +84,7 @@ def _error_lif_model(ErrorLIF):
             super().__init__(proc_params)
             self.effective_vth = 0
             seed = int(proc_params["trace_seed"])
+            self._y3 = int(proc_params["y3_value"])    # a constant: the scale of the rule's decay term
             self._decay = [float(np.exp(-1 / np.array([proc_params[k]]))[0]) for k in ("y1_tau", "y2_tau")]
             self._rng = [np.random.default_rng(seed + 4), np.random.default_rng(seed + 5)]
             for g in self._rng:
@@ -114,6 +117,8 @@ def _error_lif_model(ErrorLIF):
             self.s_out_bap.send(spk)
             self.s_out_y1.send(y1.astype(np.int32))
             self.s_out_y2.send(y2.astype(np.int32))
+            if self._y3:
+                self.s_out_y3.send(np.full(y2.shape, self._y3, dtype=np.int32))
             self.y1 = np.minimum(y1 + spk.astype(np.int64), 127).astype(np.int32)
             self.y2 = y2.astype(np.int32)
 
@@ -134,7 +139,7 @@ def _lif_processes(circuit, rng_seed: int) -> tuple[dict, dict]:
             error_lif, model = error_lif_classes()
             lifs[p.name] = error_lif(shape=(len(p.neurons),), du=4095, dv=p.dv, vth=p.vth, bias_mant=0,
                                      bias_exp=0, name=p.name, y1_tau=p.traces[0], y2_tau=p.traces[1],
-                                     trace_seed=rng_seed)
+                                     trace_seed=rng_seed, y3_value=p.y3)
             models[lifs[p.name]] = model               # keyed by the process itself
     return lifs, models
 
@@ -162,6 +167,8 @@ def _connection(d, lifs: dict, rng_seed: int):
     if r.kind == "error":
         post.s_out_y1.connect(conn.s_in_y1)
         post.s_out_y2.connect(conn.s_in_y2)
+        if r.c_mant:
+            post.s_out_y3.connect(conn.s_in_y3)
     else:
         post.s_out.connect(conn.s_in_bap)
     conn.a_out.connect(post.a_in)

@@ -10,6 +10,7 @@ import numpy as np
 
 from .mapping import (ACC_BITS, ACC_FRACTION, ACT_SHIFT, CONN_RANDOM_SEED, DECAY_SHIFT, S_MANT_BITS, TRACE_BITS,
                       V_MAX, VTH_SHIFT, WEIGHT_BITS, DenseProcess, Loihi2Circuit)
+from .rules import C_SHIFT
 
 
 Y_TAU_3F = (1 << 16) - 1    # Loihi3FLearningRule's y taus (np.iinfo(np.uint16).max)
@@ -89,7 +90,8 @@ class Engine:
         traced = [p for p in c.lifs if p.traces is not None]
         self.T1 = {p.name: [0] * len(p.neurons) for p in traced}
         self.T2 = {p.name: [0] * len(p.neurons) for p in traced}
-        self.sent = {p.name: ([0] * len(p.neurons), [0] * len(p.neurons)) for p in traced}
+        self._y3 = {p.name: [p.y3] * len(p.neurons) for p in traced}        # a constant: the decay's scale
+        self.sent = {p.name: ([0] * len(p.neurons), [0] * len(p.neurons), self._y3[p.name]) for p in traced}
         self._tr = {p.name: (_Stream(self.rng_seed + Y1_SEED_OFFSET), _Stream(self.rng_seed + Y2_SEED_OFFSET),
                              _decay(p.traces[0]), _decay(p.traces[1])) for p in traced}
 
@@ -153,38 +155,44 @@ class Engine:
             q = d1 * T1[j]
             sent1[j] = math.floor(q) + (1 if u1 < q % 1 else 0)
             T1[j] = min(sent1[j] + (1 if spk[j] else 0), tmax)
-        self.sent[name] = (sent1, list(T2))
+        self.sent[name] = (sent1, list(T2), self._y3[name])
 
     def _learn_error(self, d: DenseProcess, pre_on: list[int], learning: bool) -> None:
         """Lava's learning phase for a ``LearningDense`` of the error rule
         (``Loihi3FLearningRule``, ``t_epoch = 1``): ``y1``, ``y2`` as the post neuron sent
         them this step, decayed once more by tau ``2^16 - 1``; at each pre spike ``dw = A x0 y2
-        - B x0 y1`` into the 15-bit accumulator, stochastically rounded to 8 bits."""
+        - B x0 y1`` (and ``- C x0 y3 w``, the decay, whose ``y3 w`` product is shifted right
+        by 5 bits) into the 15-bit accumulator, stochastically rounded to 8 bits."""
         name, r = d.name, d.rule
         xr, yr, wr = self._xr[name], self._yr[name], self._wr[name]
         xr.next(), yr.next(), xr.next(), yr.next()
         rw = wr.next()
         ry, dy = yr.value, self._dy[name]
-        y1s, y2s = self.sent[d.post]
         hist = []
-        for y in (y1s, y2s):
+        for y in self.sent[d.post]:
             qs = [dy * v for v in y]
             hist.append([math.floor(q) + (1 if ry < q % 1 else 0) for q in qs])
-        Y1, Y2 = hist
+        Y1, Y2, Y3 = hist
         self.Y[name] = list(Y1)
         self.X[name] = [Y2[0]] * len(self.X[name])       # as the fixed_point backend: the teacher's trace
         if not learning or not pre_on:
             return
         lo, hi = -(1 << ACC_BITS) - 1, (1 << ACC_BITS) - 1
         tlo, thi = -(1 << TRACE_BITS), (1 << TRACE_BITS) - 1
-        sa, sb = r.a_exp + 7, r.b_exp + 7
+        sa, sb, sc = r.a_exp + 7, r.b_exp + 7, r.c_exp + 7
+        wlo, whi = -(1 << (WEIGHT_BITS + 1)), (1 << (WEIGHT_BITS + 1)) - 1
         W = self.W[name]
         for i, row in enumerate(W):
             pa = min(max(min(max(Y2[i], tlo), thi) * r.a_mant << sa, lo), hi)
             pb = min(max(min(max(Y1[i], tlo), thi) * -r.b_mant << sb, lo), hi)
+            y3 = min(max(Y3[i], tlo), thi)
             for j in pre_on:
                 acc = min(max((row[j] << ACC_FRACTION) + pa, lo), hi)
-                acc = max(min(max(acc + pb, lo), hi), 0)       # excitatory sign mode
+                acc = min(max(acc + pb, lo), hi)
+                if r.c_mant:
+                    pc = (min(max(row[j], wlo), whi) * y3 * -r.c_mant) >> C_SHIFT
+                    acc = min(max(acc + min(max(pc << sc, lo), hi), lo), hi)
+                acc = max(acc, 0)                              # excitatory sign mode
                 q = acc / float(1 << ACC_FRACTION)
                 new = math.floor(q) + (1 if rw < q % 1 else 0)
                 row[j] = min(max(new, 0), (1 << WEIGHT_BITS) - 1)

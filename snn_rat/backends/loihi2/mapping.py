@@ -43,6 +43,7 @@ class LifProcess:
     dv: int
     vth: int
     traces: tuple[int, int] | None = None   # an error rule's post neuron: (y1 tau, y2 tau) in steps
+    y3: int = 0                             # ... and the constant y3 it sends (its rules' decay term)
 
     @property
     def beta(self) -> float:
@@ -102,8 +103,9 @@ def map_circuit(nir_circuit, inputs: str = "spikes", max_vth: int = (1 << VTH_BI
     of one rule and nothing else.  The other neurons share one process per kind and time
     constant.  Several plastic connections onto one neuron share its ``vth``
     (:func:`~.rules.fit_rules`, :func:`~.rules.fit_error_rules`), each with its own weight
-    exponent.  An error rule's post neuron keeps two traces (``LifProcess.traces``) and
-    gets its teacher's spikes through a ``Dense`` into its third-factor input.
+    exponent.  An error rule's post neuron keeps two traces (``LifProcess.traces``), sends
+    a constant third (``LifProcess.y3``, the scale of its rules' decay term ``C x0 y3 w``)
+    and gets its teacher's spikes through a ``Dense`` into its third-factor input.
     """
     if inputs not in ("spikes", "lif"):
         raise ValueError(f"inputs must be 'spikes' or 'lif' (got {inputs!r})")
@@ -113,9 +115,6 @@ def map_circuit(nir_circuit, inputs: str = "spikes", max_vth: int = (1 << VTH_BI
         if p["rule"] not in ("oja", "error"):
             raise ValueError(f"the loihi2 preset maps Oja's rule and the error rule; plastic synapse "
                              f"{c.names[c.pre[p['k']]]}->{c.names[c.post[p['k']]]} has rule {p['rule']!r}")
-        if p.get("decay", 0.0):
-            raise ValueError(f"the loihi2 preset does not map the error rule's decay term yet; plastic synapse "
-                             f"{c.names[c.pre[p['k']]]}->{c.names[c.post[p['k']]]} has decay {p['decay']:g}")
     sources, groups = _group_neurons(c, plastic, inputs)
     _check_lif_groups(c, groups)
     conns = _connections(c, plastic, sources, groups)
@@ -136,7 +135,8 @@ def map_circuit(nir_circuit, inputs: str = "spikes", max_vth: int = (1 << VTH_BI
 def _rule_key(p: dict) -> tuple:
     if p["rule"] == "error":
         return ("error", int(p["teacher"])) + tuple(float(p[k]) for k in ("eta", "gain", "tau_teacher_s",
-                                                                           "tau_post_s", "w_min", "w_max"))
+                                                                           "tau_post_s", "w_min", "w_max")) \
+            + (float(p.get("decay", 0.0)),)
     return tuple(float(p[k]) for k in ("eta", "tau_pre_s", "tau_post_s", "w_min", "w_max"))
 
 
@@ -240,10 +240,11 @@ def _lif_process(c, key: str, members: list[int], plastic: dict, onto: list[tupl
     vth_cap = _vth_cap(c, ks_in, plastic, dv, beta, max_vth, max_drive)
     fit: dict[str, tuple[int, Rule]] = {}
     kinds = {p["rule"] for _, p in onto}
-    traces = None
+    traces, y3 = None, 0
     if kinds == {"error"}:
         vth, fit = fit_error_rules(key, onto, beta, vth_cap, c.dt_s)
         traces = _error_traces(key, onto, fit)
+        y3 = max(r.y3 for _, r in fit.values())
     elif onto:
         if len(kinds) > 1:
             raise ValueError(f"LIF process {key}: the loihi2 preset maps Oja's rule or the error rule onto one "
@@ -252,7 +253,7 @@ def _lif_process(c, key: str, members: list[int], plastic: dict, onto: list[tupl
     else:
         vth = 1 << int(math.floor(math.log2(vth_cap)))
     return LifProcess(name=key, neurons=tuple(c.names[i] for i in members), tau_s=tau, dv=dv, vth=vth,
-                      traces=traces), fit
+                      traces=traces, y3=y3), fit
 
 
 def _error_traces(key: str, onto: list[tuple[str, dict]], fit: dict) -> tuple[int, int]:

@@ -29,6 +29,7 @@ MIN_LITERAL_EXP = -7      # Lava refuses a literal m 2^e with e < -7 ...
 MAX_LITERAL_EXP = 8       # ... or e > 8
 MAX_LITERAL_MANT = 7      # ... or |m| > 7 (an even one it halves first, raising e)
 B_SHIFT = 5               # the y1 w product's right shift (7 + 9 + 4 bits into the 15-bit accumulator)
+C_SHIFT = 5               # the error rule's y3 w product: the same widths, the same shift
 
 
 @dataclass(frozen=True)
@@ -46,12 +47,17 @@ class Rule:
     kind: str = "oja"     # or "error": a Loihi3FLearningRule (:func:`fit_error_rules`)
     teacher_tau: int = 0  # the error rule's teacher trace (steps)
     gain_eff: float = 1.0  # the error rule's A / B
+    c_mant: int = 0       # the error rule's decay term C x0 y3 w (0: none) ...
+    c_exp: int = 0
+    y3: int = 0           # ... y3 the constant its post neuron sends
+    decay_eff: float = 0.0  # what C y3 makes of the circuit's decay
 
     @property
     def dw(self) -> str:
         """The rule as Lava's ``dw`` string."""
         if self.kind == "error":
-            return f"{self.a_mant}*2^{self.a_exp} * x0 * y2 - {self.b_mant}*2^{self.b_exp} * x0 * y1"
+            decay = f" - {self.c_mant}*2^{self.c_exp} * x0 * y3 * w" if self.c_mant else ""
+            return f"{self.a_mant}*2^{self.a_exp} * x0 * y2 - {self.b_mant}*2^{self.b_exp} * x0 * y1{decay}"
         return (f"{self.a_mant}*2^{self.a_exp} * y0 * x1 - "
                 f"{self.b_mant}*2^{self.b_exp} * y0 * (y1 - 1) * w")
 
@@ -186,10 +192,51 @@ def fit_error_rules(process: str, plastic: list[tuple[str, dict]], beta: float, 
         b_val, b_mant, b_exp = best[key]
         k = int(round(math.log2((b_val0 / cands[0][1]["eta"]) / (b_val / p["eta"]))))
         a_mant, a_exp = literal(p["gain"] * b_val)
+        eta_eff = b_val * 2.0 ** (e0 + k) / (beta * vth)     # B over the weight's scale
         rule = Rule(a_mant=a_mant, a_exp=a_exp, b_mant=b_mant, b_exp=b_exp, x_tau=0,
                     y_tau=int(round(p["tau_post_s"] / dt_s)), eta=float(p["eta"]),
-                    eta_eff=b_val * 2.0 ** (e0 + k) / (beta * vth),     # B over the weight's scale
-                    kind="error", teacher_tau=int(round(p["tau_teacher_s"] / dt_s)),
+                    eta_eff=eta_eff, kind="error", teacher_tau=int(round(p["tau_teacher_s"] / dt_s)),
                     gain_eff=a_mant * 2.0 ** a_exp / b_val)
         out[name] = (e0 + k, rule)
+    _fit_decays(process, plastic, out)
     return vth, out
+
+
+def decay_literal(value: float, y3: int | None = None) -> tuple[int, int, int]:
+    """The error rule's decay per pre spike, ``value = eta decay`` (the integer weight
+    moves by ``-value W``), as ``C x0 y3 w``: ``(m, e, y3)`` with ``m 2^e`` a literal and
+    ``y3`` (1..127) the constant the post neuron sends, so that ``m y3 2^(e - 5)`` is
+    nearest ``value`` (the ``y3 w`` product is shifted right by 5 bits).  A literal alone
+    cannot carry it: its smallest, ``2^-7``, would take 0.8% of the weight at every pre
+    spike.  ``y3`` given: the nearest with that ``y3`` (one post neuron sends one)."""
+    best = None
+    for e in range(MIN_LITERAL_EXP, MAX_LITERAL_EXP + 1):
+        for m in range(1, MAX_LITERAL_MANT + 1):
+            unit = m * 2.0 ** (e - C_SHIFT)
+            cands = [y3] if y3 is not None else [min(max(int(round(value / unit)), 1), (1 << 7) - 1)]
+            for y in cands:
+                err = abs(math.log(m * y * 2.0 ** (e - C_SHIFT) / value))
+                if best is None or err < best[0] - 1e-12:
+                    best = (err, m, e, y)
+    return best[1], best[2], best[3]
+
+
+def _fit_decays(process: str, plastic: list[tuple[str, dict]], out: dict[str, tuple[int, Rule]]) -> None:
+    """The decay term of each error-rule connection onto ``process`` (in place): one
+    ``y3`` for all (the first's), each its own literal; refuses one more than 5% off."""
+    from dataclasses import replace
+
+    y3 = None
+    for name, p in plastic:
+        value = p["eta"] * p.get("decay", 0.0)
+        if value <= 0:
+            continue
+        m, e, y = decay_literal(value, y3)
+        y3 = y
+        got = m * y * 2.0 ** (e - C_SHIFT)
+        if abs(got / value - 1) > 0.05:
+            raise ValueError(f"plastic connection {name}: its decay (eta decay = {value:g} per pre spike) has no "
+                             f"learning-rule form C y3 w within 5% with the y3 = {y3} of the other connections "
+                             f"onto LIF process {process} (nearest {got:g})")
+        exp, rule = out[name]
+        out[name] = (exp, replace(rule, c_mant=m, c_exp=e, y3=y, decay_eff=got / p["eta"]))
