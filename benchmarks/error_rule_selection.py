@@ -3,12 +3,13 @@ replayed through the circuit with other ``eta``, ``gain`` and ``decay``.
 
 Run: ``python benchmarks/error_rule_selection.py RUN [RUN ...] [--try "ETA,GAIN,DECAY;..."]
 [--extinction 240] [--out FILE.md]``, on runs of ``experiments/conditioning_extinction.toml``
-with ``circuit=conditioning_error`` on seeds outside the battery's (20-22).
+and of ``experiments/conditioning_acquisition.toml`` (its ``training`` phase) with
+``circuit=conditioning_error`` on seeds outside the battery's (20 and up).
 
 Each run's recorded drives (:func:`snn_rat.backends.replay.recorded_drives`) are fed to
 Brian2 open loop with the error rule's constants replaced on every error-rule synapse:
 
-* ``acquisition`` (Pavlovian: ``avoid`` unbound, so the robot's path does not depend on the
+* ``acquisition`` (or ``training``; Pavlovian: ``avoid`` unbound, so the robot's path does not depend on the
   weights and the replay is the run the constants would have made, to the float32 rounding
   of the recorded rates): the red weight onto ``avoid`` at its end and its lowest value in
   the phase's last third (the end weight is what the test phase freezes; a rule whose
@@ -19,7 +20,10 @@ Brian2 open loop with the error rule's constants replaced on every error-rule sy
   made under the run's own constants: a robot that avoided less would see red more often
   and unlearn faster, so this is a lower bound on the fade).
 
-A measurement that guided a choice, not a test; the battery's own runs are the result.
+Prints, per constant set, the lowest weight in a last third over every run and the median
+fade (last / first third) over the extinction runs, and the set chosen: of those whose
+median fade is at most 1/2, the one whose lowest weight is the highest.  A measurement that
+guided a choice, not a test; the battery's own runs are the result.
 """
 
 from __future__ import annotations
@@ -44,28 +48,36 @@ def with_constants(spec, eta: float, gain: float, decay: float):
     return dataclasses.replace(spec, plastic=plastic)
 
 
-def replay_pair(run, spec, extinction_s: float) -> dict:
-    """The replayed acquisition and the start of extinction (see the module's docstring)."""
+def replay_run(run, spec, extinction_s: float) -> dict:
+    """The replayed Pavlovian phase (``acquisition`` or ``training``) and, in a run that has
+    one, the start of ``extinction`` (see the module's docstring)."""
     from snn_rat.backends import make_backend
     from snn_rat.backends.replay import recorded_drives, replay
 
+    phases = run.summary.get("phases", {})
+    first = "acquisition" if "acquisition" in phases else "training"
+    if first not in phases:
+        raise SystemExit(f"{run.path}: no phase 'acquisition' or 'training' in its summary.json")
     dt = run.config.get("experiment", {}).get("dt_s") or spec.dt_s
     period = float(run.config["robot"]["physics"]["control_period_s"])
+    red = [p.pre for p in spec.plastic].index("color_red")
     acq = make_backend("brian2", spec, dt_s=dt, tick_period_s=period)
-    _, w_acq = replay(acq, recorded_drives(run, "acquisition", spec, dt), period, True)
+    _, w_acq = replay(acq, recorded_drives(run, first, spec, dt), period, True)
+    out = {"phase": first, "acq_end": float(acq.plastic_weights()[red]),
+           "acq_low": float(w_acq[len(w_acq) * 2 // 3:, red].min())}
+    if "extinction" not in phases:
+        return out
     n_ext = int(round(extinction_s / period))
     drives = recorded_drives(run, "extinction", spec, dt)
     if len(drives) < n_ext:
         raise SystemExit(f"{run.path}: its extinction phase has {len(drives)} ticks, fewer than "
                          f"{extinction_s:g} s ({n_ext})")
     ext = make_backend("brian2", spec, dt_s=dt, tick_period_s=period)
-    spikes, w_ext = replay(ext, drives[:n_ext], period, True, acq.weights().copy())
+    spikes, _ = replay(ext, drives[:n_ext], period, True, acq.weights().copy())
     ticks = np.unique(np.floor(spikes.t[spikes.i == spec.index("avoid")] / period + 1e-9).astype(int))
-    red = [p.pre for p in spec.plastic].index("color_red")
-    return {"acq_end": float(acq.plastic_weights()[red]),
-            "acq_low": float(w_acq[len(w_acq) * 2 // 3:, red].min()),
-            "ext_end": float(ext.plastic_weights()[red]),
-            "first": int(np.sum(ticks < n_ext / 3)), "last": int(np.sum(ticks >= 2 * n_ext / 3))}
+    out.update(ext_end=float(ext.plastic_weights()[red]), first=int(np.sum(ticks < n_ext / 3)),
+               last=int(np.sum(ticks >= 2 * n_ext / 3)))
+    return out
 
 
 def main(argv=None) -> int:
@@ -76,7 +88,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python benchmarks/error_rule_selection.py",
                                  description=__doc__.splitlines()[0])
     ap.add_argument("runs", nargs="+")
-    ap.add_argument("--try", dest="tries", default="1e-4,6,0;1e-4,16,16;1e-4,20,20;1e-4,24,24;2e-4,16,16",
+    ap.add_argument("--try", dest="tries", default="1e-4,6,0;1e-4,12,8;1e-4,16,12;1e-4,16,16;1e-4,24,16;1e-4,24,24",
                     help="constant sets ETA,GAIN,DECAY separated by ';'")
     ap.add_argument("--extinction", type=float, default=240.0, help="s of extinction replayed (default 240)")
     ap.add_argument("--out", type=Path, help="also write what is printed to this Markdown file (must not exist)")
@@ -90,20 +102,35 @@ def main(argv=None) -> int:
     say = Tee()
     for line in sweeps_of(args.runs):
         say(line)
-    say(f"acquisition replayed (Pavlovian: exact); extinction's first {args.extinction:g} s replayed open loop "
-        f"from the replayed acquisition's end")
-    say(f"{'eta':>7s} {'gain':>5s} {'decay':>5s}  {'run':<8s} {'red->avoid: acq end':>19s} {'low, last third':>15s} "
+    say(f"the Pavlovian phase replayed (exact); extinction's first {args.extinction:g} s replayed open loop from "
+        f"the replayed acquisition's end")
+    say(f"{'eta':>7s} {'gain':>5s} {'decay':>5s}  {'run':<28s} {'red->avoid: end':>15s} {'low, last third':>15s} "
         f"{'ext end':>8s} {'avoid ticks first/last third':>29s}")
+    scores = []
     for eta, gain, decay in tries:
-        fades = []
+        fades, lows = [], []
         for path in args.runs:
             run = load_run(path)
             spec = build(CircuitSpec, run.config["circuit"], str(run.path / "config.json"), "circuit")
-            r = replay_pair(run, with_constants(spec, eta, gain, decay), args.extinction)
-            fades.append(r["last"] / r["first"] if r["first"] else float("nan"))
-            say(f"{eta:>7g} {gain:>5g} {decay:>5g}  {Path(path).name:<8s} {r['acq_end']:>19.3f} {r['acq_low']:>15.3f} "
-                f"{r['ext_end']:>8.3f} {r['first']:>22d}/{r['last']:<6d}")
-        say(f"{'':>20s}  fade (last / first third), median over the runs: {np.nanmedian(fades):.2f}")
+            r = replay_run(run, with_constants(spec, eta, gain, decay), args.extinction)
+            lows.append(r["acq_low"])
+            name = f"{Path(path).parents[2].name}/{Path(path).name}"
+            ext = ""
+            if "first" in r:
+                fades.append(r["last"] / r["first"] if r["first"] else float("nan"))
+                ext = f"{r['ext_end']:>8.3f} {r['first']:>22d}/{r['last']:<6d}"
+            say(f"{eta:>7g} {gain:>5g} {decay:>5g}  {name:<28s} {r['acq_end']:>15.3f} {r['acq_low']:>15.3f} {ext}")
+        fade = float(np.nanmedian(fades)) if fades else float("nan")
+        scores.append((min(lows), fade, (eta, gain, decay)))
+        say(f"{'':>20s}  lowest weight in a last third: {min(lows):.3f}; fade (last / first third), median: {fade:.2f}")
+    ok = [sc for sc in scores if sc[1] <= 0.5]
+    if ok:
+        low, fade, (eta, gain, decay) = max(ok)
+        say(f"\nchosen (of the sets whose median fade is at most 1/2, the one whose weight stays highest through the "
+            f"last third of the Pavlovian phase in every run): eta {eta:g}, gain {gain:g}, decay {decay:g} "
+            f"(lowest {low:.3f}, fade {fade:.2f})")
+    else:
+        say("\nno set tried has a median fade of at most 1/2")
     if args.out is not None:
         write_markdown(args.out, "The error rule's constants, tried on recorded phases", say.lines, speed=False)
     return 0
