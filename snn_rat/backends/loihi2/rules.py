@@ -223,7 +223,8 @@ def decay_literal(value: float, y3: int | None = None) -> tuple[int, int, int]:
 
 def _fit_decays(process: str, plastic: list[tuple[str, dict]], out: dict[str, tuple[int, Rule]]) -> None:
     """The decay term of each error-rule connection onto ``process`` (in place): one
-    ``y3`` for all (the first's), each its own literal; refuses one more than 5% off."""
+    ``y3`` for all (the first's), each its own literal; refuses one more than 8% off (a
+    literal's 3-bit mantissa alone is up to 7% off)."""
     from dataclasses import replace
 
     y3 = None
@@ -234,9 +235,9 @@ def _fit_decays(process: str, plastic: list[tuple[str, dict]], out: dict[str, tu
         m, e, y = decay_literal(value, y3)
         y3 = y
         got = m * y * 2.0 ** (e - C_SHIFT)
-        if abs(got / value - 1) > 0.05:
+        if abs(got / value - 1) > 0.08:
             raise ValueError(f"plastic connection {name}: its decay (eta decay = {value:g} per pre spike) has no "
-                             f"learning-rule form C y3 w within 5% with the y3 = {y3} of the other connections "
+                             f"learning-rule form C y3 w within 8% with the y3 = {y3} of the other connections "
                              f"onto LIF process {process} (nearest {got:g})")
         exp, rule = out[name]
         out[name] = (exp, replace(rule, c_mant=m, c_exp=e, y3=y, decay_eff=got / p["eta"]))
