@@ -33,6 +33,8 @@ from pathlib import Path
 
 from report import Tee, check_new, write_markdown
 
+from snn_rat.export.live import publisher_rss_mb
+
 WRAP = ("import resource, sys; from snn_rat.cli import main; rc = main(sys.argv[1:]); "
         "u = resource.getrusage(resource.RUSAGE_SELF); "
         "print('peak_rss_kb', u.ru_maxrss, 'cpu_s', u.ru_utime + u.ru_stime, file=sys.stderr); sys.exit(rc)")
@@ -89,7 +91,7 @@ def one_run(mode: str, out: Path, sets: list[str], stall_s: float) -> dict:
         client.join(timeout=30)
     summary = json.loads((out / "summary.json").read_text())
     live = next((ln.strip() for ln in lines if ln.strip().startswith("live ")), "")
-    pub_mb = float(live.split("publisher peak RSS ")[1].split()[0]) if "publisher peak RSS" in live else 0.0
+    pub_mb = publisher_rss_mb(live) or 0.0
     pub_cpu = float(live.split(" MB, CPU ")[1].split()[0]) if " MB, CPU " in live else 0.0
     return {"rtf": summary["real_time_factor"], "rss_mb": int(err.split("peak_rss_kb")[1].split()[0]) / 1024 + pub_mb,
             "cpu_s": float(err.split("cpu_s")[1].split()[0]), "pub_cpu_s": pub_cpu, "read": got[0], "live": live}

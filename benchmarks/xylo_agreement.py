@@ -21,7 +21,6 @@ error of ``x``).  Acceptance (issue 34): motor spike counts within 5 % of Brian2
 from __future__ import annotations
 
 import argparse
-import subprocess
 import sys
 import tempfile
 from pathlib import Path
@@ -126,20 +125,14 @@ def best_gap(tau_s: float, dt_s: float, dashes, start: int = 30, stop: int = 131
     return float(np.max(np.abs(basis @ c - y)))
 
 
-def commit() -> str:
-    try:
-        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
-                              cwd=Path(__file__).parent, check=True).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
-
-
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python benchmarks/xylo_agreement.py")
     ap.add_argument("runs", nargs="+")
     ap.add_argument("--phase", default="test")
     ap.add_argument("--out", help="also write the tables as Markdown here")
     args = ap.parse_args(argv)
+    from report import commit
+
     lines = [f"Made by `python benchmarks/xylo_agreement.py {' '.join(args.runs)} --phase {args.phase}` "
              f"at commit `{commit()}`.", ""]
     results = [replay_phase(r, args.phase) for r in args.runs]

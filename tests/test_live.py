@@ -115,8 +115,11 @@ def _start(out: Path, *extra: str, address: str = "127.0.0.1:0") -> tuple[subpro
 
 def _publisher_rss_kb(out: str) -> int:
     """The publisher process's peak RSS, from the run's last line about the stream."""
-    line = next(ln for ln in out.splitlines() if "publisher peak RSS" in ln)
-    return int(float(line.split("publisher peak RSS ")[1].split()[0]) * 1024)
+    from snn_rat.export.live import publisher_rss_mb
+
+    mb = publisher_rss_mb(out)
+    assert mb is not None, out[-2000:]
+    return int(mb * 1024)
 
 
 def _wait(cond, timeout: float = 20.0) -> None:

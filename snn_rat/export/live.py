@@ -291,14 +291,7 @@ class LiveStream:
             pass
         finally:
             self.conn.close()
-            try:
-                self.proc.wait(timeout=max(0.1, deadline - time.monotonic()))
-            except subprocess.TimeoutExpired:
-                pass
-            finally:
-                if self.proc.poll() is None:
-                    self.proc.kill()
-                    self.proc.wait()
+            reap(self.proc, max(0.1, deadline - time.monotonic()))
         where = f"live {self.host}:{self.port}"
         behind = f"; {self.ticks_dropped} ticks not streamed (the publisher fell behind)" if self.ticks_dropped else ""
         if clients is None:
@@ -309,6 +302,28 @@ class LiveStream:
                             f"{dropped} dropped for slow clients{behind}; publisher peak RSS "
                             f"{self.publisher_rss_kb / 1024:.1f} MB, CPU {self.publisher_cpu_s:.1f} s")
         return self._closed
+
+
+def reap(proc: subprocess.Popen, timeout_s: float) -> None:
+    """Wait up to ``timeout_s`` for ``proc`` to end, then kill it and wait (a child never
+    outlives the run, and none is left a zombie)."""
+    try:
+        if timeout_s > 0:
+            proc.wait(timeout=timeout_s)
+    except subprocess.TimeoutExpired:
+        pass
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+
+
+def publisher_rss_mb(text: str) -> float | None:
+    """The publisher's peak RSS (MB) from a run's last live line (:meth:`LiveStream.close`),
+    or None when ``text`` has none."""
+    marker = "publisher peak RSS "
+    line = next((ln for ln in text.splitlines() if marker in ln), None)
+    return float(line.split(marker)[1].split()[0]) if line is not None else None
 
 
 def start_live(address: str = DEFAULT_ADDRESS, budget_bytes: int | None = None) -> LiveStream:
@@ -338,17 +353,12 @@ def start_live(address: str = DEFAULT_ADDRESS, budget_bytes: int | None = None) 
         data = b""
     except BaseException:  # Ctrl-C while it starts: it goes too
         mine.close()
-        proc.kill()
-        proc.wait()
+        reap(proc, 0.0)
         raise
     msg = pickle.loads(data) if data else None
     if msg is None or msg[0] != "ready":
         mine.close()
-        try:
-            proc.wait(timeout=CLOSE_S)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+        reap(proc, CLOSE_S)
         raise LiveError(msg[1] if msg is not None else
                         f"--live {host}:{port}: the publisher process did not start (exit {proc.returncode}; "
                         "its error is above)")
