@@ -198,18 +198,30 @@ def bump_table(found: dict) -> list[str]:
     return lines
 
 
+def no_rise_before_first_bump(run, label: str = "color_red->avoid") -> bool:
+    """Whether ``label``'s weight in ``training`` never rose above its start before the
+    first bump (up to the tick that reports it): the weight climbs at the bumps, in steps,
+    not from the cue alone.  Oja's rule holds it unchanged there; the error rule's decay
+    may lower it."""
+    ph = run.phase("training")
+    w = ph.column("plastic_weights", label)
+    contact = np.flatnonzero(ph.stream("bumper_contact") > 0)
+    until = int(contact[0]) + 1 if contact.size else len(w)
+    return bool(np.all(w[:until] <= w[0]))
+
+
 def acquisition_rows(found: dict) -> list[str]:
-    """Acquisition seed by seed: the red weight after training (and whether it held until
-    the first bump, so it climbed in steps at the bumps), test red-zone entries against
+    """Acquisition seed by seed: the red weight after training (and whether it rose only
+    at the bumps, :func:`no_rise_before_first_bump`), test red-zone entries against
     control's, test colour avoidances."""
-    lines = ["| variant | rule | seed | red -> avoid after training | held until the first bump | red-zone "
+    lines = ["| variant | rule | seed | red -> avoid after training | no rise before the first bump | red-zone "
              "entries test / control | colour avoidances in test |", "|---|---|---|---|---|---|---|"]
     for instr in (False, True):
         for rule in RULES:
             for seed, run in sorted(found.get(("conditioning_acquisition", instr, rule), {}).items()):
                 ph = run.summary["phases"]
                 w = ph["training"]["plastic_weights_end"].get("color_red->avoid", math.nan)
-                held = ph["training"].get("plastic_unchanged_until_first_bump")
+                held = no_rise_before_first_bump(run)
                 lines.append(f"| {'instrumental' if instr else 'Pavlovian'} | {RULES[rule]} | {seed} | {w:.3f} | "
                              f"{held} | {ph['test']['red_zone_entries']} / {ph['control']['red_zone_entries']} | "
                              f"{ph['test']['avoidances'].get('color', 0)} |")
