@@ -209,3 +209,31 @@ def test_extinction_is_read_against_its_frozen_control_and_its_fade_seed_by_seed
     assert "**shown**: 0.300 vs 0.800; difference -0.500" in row and row.count("not run") == 1    # Oja's cell
     none = cond.extinction_rows({("conditioning_extinction", False, "oja"): {0: extinction_run(0, 0, 3, "oja")}})
     assert any("no seed avoided in the first third" in ln for ln in none)
+
+
+def test_no_rise_before_the_first_bump_reads_the_training_weight_up_to_the_first_contact():
+    class Phase:
+        def __init__(self, w, contact):
+            self.w, self.contact = np.array(w, dtype=float), np.array(contact, dtype=float)
+
+        def column(self, stream, label):
+            assert (stream, label) == ("plastic_weights", "color_red->avoid")
+            return self.w
+
+        def stream(self, name):
+            assert name == "bumper_contact"
+            return self.contact
+
+    class Run:
+        def __init__(self, w, contact):
+            self._p = Phase(w, contact)
+
+        def phase(self, name):
+            assert name == "training"
+            return self._p
+
+    f = cond.no_rise_before_first_bump
+    assert f(Run([0.05, 0.05, 0.3, 0.6], [0, 0, 1, 0]))          # held, then a step at the bump
+    assert f(Run([0.05, 0.04, 0.03, 0.6], [0, 0, 1, 0]))         # the decay lowered it: no rise
+    assert not f(Run([0.05, 0.06, 0.3, 0.6], [0, 0, 1, 0]))      # rose from the cue alone
+    assert not f(Run([0.05, 0.05, 0.06], [0, 0, 0]))             # no bump at all: the whole phase
