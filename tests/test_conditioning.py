@@ -233,7 +233,8 @@ def test_no_rise_before_the_first_bump_reads_the_training_weight_up_to_the_first
             return self._p
 
     f = cond.no_rise_before_first_bump
-    assert f(Run([0.05, 0.05, 0.3, 0.6], [0, 0, 1, 0]))          # held, then a step at the bump
+    # a tick's row holds the weights at its start: the bump's own tick still the old one
+    assert f(Run([0.05, 0.05, 0.05, 0.6], [0, 0, 1, 0]))         # held, then a step at the bump
     assert f(Run([0.05, 0.04, 0.03, 0.6], [0, 0, 1, 0]))         # the decay lowered it: no rise
-    assert not f(Run([0.05, 0.06, 0.3, 0.6], [0, 0, 1, 0]))      # rose from the cue alone
+    assert not f(Run([0.05, 0.06, 0.06, 0.6], [0, 0, 1, 0]))     # rose from the cue alone
     assert not f(Run([0.05, 0.05, 0.06], [0, 0, 0]))             # no bump at all: the whole phase
