@@ -44,6 +44,13 @@ def fades(run, phase: str, lengths: list[float]) -> list[tuple[float, int, int, 
     return out
 
 
+def run_name(path) -> str:
+    """``seed-N``, or ``SWEEP/seed-N`` when the run is in a sweep folder (runs of several
+    sweeps side by side)."""
+    p = Path(path)
+    return f"{p.parents[2].name}/{p.name}" if len(p.parts) >= 4 and p.parent.parent.name == "runs" else p.name
+
+
 def main(argv=None) -> int:
     from snn_rat.results.store import load_run
 
@@ -59,7 +66,7 @@ def main(argv=None) -> int:
     for line in sweeps_of(args.runs):
         say(line)
     say(f"phase {args.phase!r}: avoidances (all causes) in the first and last third of its first T s")
-    say(f"{'run':<12s} {'rule':<6s} {'red->avoid at end':>18s}  " + "  ".join(f"{'T=' + format(T, 'g'):>16s}"
+    say(f"{'run':<28s} {'rule':<6s} {'red->avoid at end':>18s}  " + "  ".join(f"{'T=' + format(T, 'g'):>16s}"
                                                                          for T in lengths))
     ok = {T: True for T in lengths}
     for path in args.runs:
@@ -71,7 +78,7 @@ def main(argv=None) -> int:
         for T, first, last, fade in rows:
             cells.append(f"{first:>3d}/{last:<3d} {fade:>6.2f}  ")
             ok[T] = ok[T] and fade <= 0.5
-        say(f"{Path(path).name:<12s} {'/'.join(sorted(rule)):<6s} {red:>18.3f}  " + "".join(f"{c:>18s}" for c in cells))
+        say(f"{run_name(path):<28s} {'/'.join(sorted(rule)):<6s} {red:>18.3f}  " + "".join(f"{c:>18s}" for c in cells))
     good = [T for T in lengths if ok[T]]
     say("\nfade (last / first) <= 1/2 in every run: " + (", ".join(f"T = {T:g} s" for T in good) or "at no length")
         + (f"; the shortest: {min(good):g} s" if good else ""))
