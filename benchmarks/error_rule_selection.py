@@ -17,12 +17,15 @@ Brian2 open loop with the error rule's constants replaced on every error-rule sy
 * ``extinction``'s first ``--extinction`` s, from the weights the replayed acquisition
   ended with: the red weight at its end, and the ticks in which ``avoid`` fired in the
   first and last third (``avoid`` acts in extinction, so the path here is the recorded one,
-  made under the run's own constants: a robot that avoided less would see red more often
-  and unlearn faster, so this is a lower bound on the fade).
+  made under the run's own constants, so it is only an estimate: a robot whose avoidance
+  holds sees red less than the recorded one and unlearns more slowly, one that avoids less
+  sees it more).
 
 Prints, per constant set, the lowest weight in a last third over every run and the median
-fade (last / first third) over the extinction runs, and the set chosen: of those whose
-median fade is at most 1/2, the one whose lowest weight is the highest.  A measurement that
+fade (last / first third) over the extinction runs, and the best set: of those whose
+median fade is at most 1/2, the one whose lowest weight is the highest.  The open-loop fade
+can be far too hopeful (a robot that still avoids sees the cue little): the extinction
+design's own runs, closed loop, decide (``benchmarks/extinction_length.py --lengths 240``).  A measurement that
 guided a choice, not a test; the battery's own runs are the result.
 """
 
@@ -88,7 +91,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python benchmarks/error_rule_selection.py",
                                  description=__doc__.splitlines()[0])
     ap.add_argument("runs", nargs="+")
-    ap.add_argument("--try", dest="tries", default="1e-4,6,0;1e-4,12,8;1e-4,16,12;1e-4,16,16;1e-4,24,16;1e-4,24,24",
+    ap.add_argument("--try", dest="tries", default="1e-4,6,0;1e-4,24,16;1e-4,24,24;1e-4,32,16;1e-4,48,32;1e-4,64,32;1e-4,64,48",
                     help="constant sets ETA,GAIN,DECAY separated by ';'")
     ap.add_argument("--extinction", type=float, default=240.0, help="s of extinction replayed (default 240)")
     ap.add_argument("--out", type=Path, help="also write what is printed to this Markdown file (must not exist)")
@@ -126,9 +129,9 @@ def main(argv=None) -> int:
     ok = [sc for sc in scores if sc[1] <= 0.5]
     if ok:
         low, fade, (eta, gain, decay) = max(ok)
-        say(f"\nchosen (of the sets whose median fade is at most 1/2, the one whose weight stays highest through the "
-            f"last third of the Pavlovian phase in every run): eta {eta:g}, gain {gain:g}, decay {decay:g} "
-            f"(lowest {low:.3f}, fade {fade:.2f})")
+        say(f"\nof the sets whose median fade (open loop) is at most 1/2, the one whose weight stays highest through "
+            f"the last third of the Pavlovian phase in every run: eta {eta:g}, gain {gain:g}, decay {decay:g} "
+            f"(lowest {low:.3f}, fade {fade:.2f}); the open-loop fade is a lower bound only: check it in closed loop")
     else:
         say("\nno set tried has a median fade of at most 1/2")
     if args.out is not None:
