@@ -131,7 +131,7 @@ def main(argv=None) -> int:
         low, fade, (eta, gain, decay) = max(ok)
         say(f"\nof the sets whose median fade (open loop) is at most 1/2, the one whose weight stays highest through "
             f"the last third of the Pavlovian phase in every run: eta {eta:g}, gain {gain:g}, decay {decay:g} "
-            f"(lowest {low:.3f}, fade {fade:.2f}); the open-loop fade is a lower bound only: check it in closed loop")
+            f"(lowest {low:.3f}, fade {fade:.2f}); the open-loop fade is an estimate: check it in closed loop")
     else:
         say("\nno set tried has a median fade of at most 1/2")
     if args.out is not None:
