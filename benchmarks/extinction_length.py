@@ -59,6 +59,8 @@ def main(argv=None) -> int:
     ap.add_argument("--phase", default="extinction")
     ap.add_argument("--lengths", default="240,480,720,960")
     ap.add_argument("--out", type=Path, help="also write what is printed to this Markdown file (must not exist)")
+    ap.add_argument("--title", default="How long an extinction phase must be for a fade",
+                    help="the Markdown file's title")
     args = ap.parse_args(argv)
     check_new(args.out)
     lengths = [float(x) for x in args.lengths.split(",")]
@@ -83,7 +85,7 @@ def main(argv=None) -> int:
     say("\nfade (last / first) <= 1/2 in every run: " + (", ".join(f"T = {T:g} s" for T in good) or "at no length")
         + (f"; the shortest: {min(good):g} s" if good else ""))
     if args.out is not None:
-        write_markdown(args.out, "How long an extinction phase must be for a fade", say.lines, speed=False)
+        write_markdown(args.out, args.title, say.lines, speed=False)
     return 0
 
 
