@@ -41,7 +41,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from report import Tee, check_new, sweeps_of, write_markdown  # noqa: E402
+from report import Tee, check_new, run_name, sweeps_of, write_markdown  # noqa: E402
 
 
 def with_constants(spec, eta: float, gain: float, decay: float):
@@ -109,15 +109,17 @@ def main(argv=None) -> int:
         f"the replayed acquisition's end")
     say(f"{'eta':>7s} {'gain':>5s} {'decay':>5s}  {'run':<28s} {'red->avoid: end':>15s} {'low, last third':>15s} "
         f"{'ext end':>8s} {'avoid ticks first/last third':>29s}")
+    runs = []
+    for path in args.runs:
+        run = load_run(path)
+        runs.append((run_name(path), run, build(CircuitSpec, run.config["circuit"], str(run.path / "config.json"),
+                                                "circuit")))
     scores = []
     for eta, gain, decay in tries:
         fades, lows = [], []
-        for path in args.runs:
-            run = load_run(path)
-            spec = build(CircuitSpec, run.config["circuit"], str(run.path / "config.json"), "circuit")
+        for name, run, spec in runs:
             r = replay_run(run, with_constants(spec, eta, gain, decay), args.extinction)
             lows.append(r["acq_low"])
-            name = f"{Path(path).parents[2].name}/{Path(path).name}"
             ext = ""
             if "first" in r:
                 fades.append(r["last"] / r["first"] if r["first"] else float("nan"))

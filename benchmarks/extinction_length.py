@@ -25,7 +25,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from report import Tee, check_new, sweeps_of, write_markdown  # noqa: E402
+from report import Tee, check_new, run_name, sweeps_of, write_markdown  # noqa: E402
 
 
 def fades(run, phase: str, lengths: list[float]) -> list[tuple[float, int, int, float]]:
@@ -42,13 +42,6 @@ def fades(run, phase: str, lengths: list[float]) -> list[tuple[float, int, int, 
         last = sum(1 for x in t if 2 * T / 3 <= x < T)
         out.append((T, first, last, last / first if first else float("nan")))
     return out
-
-
-def run_name(path) -> str:
-    """``seed-N``, or ``SWEEP/seed-N`` when the run is in a sweep folder (runs of several
-    sweeps side by side)."""
-    p = Path(path)
-    return f"{p.parents[2].name}/{p.name}" if len(p.parts) >= 4 and p.parent.parent.name == "runs" else p.name
 
 
 def main(argv=None) -> int:

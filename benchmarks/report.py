@@ -45,6 +45,13 @@ def sweeps_of(runs) -> list[str]:
     return lines
 
 
+def run_name(path) -> str:
+    """``seed-N``, or ``SWEEP/seed-N`` when the run is in a sweep folder (runs of several
+    sweeps side by side)."""
+    p = Path(path)
+    return f"{p.parents[2].name}/{p.name}" if len(p.parts) >= 4 and p.parent.parent.name == "runs" else p.name
+
+
 def check_new(out: Path | None) -> None:
     """Exit with a message naming ``out`` if it exists (before any measuring)."""
     if out is not None and out.exists():

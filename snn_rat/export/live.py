@@ -32,12 +32,12 @@ from __future__ import annotations
 import errno
 import math
 import os
-import time
-from collections import deque
 import pickle
 import socket
 import subprocess
 import sys
+import time
+from collections import deque
 
 from .live_server import Channel, LiveError, parse_address, require_websockets
 from .mcap import TOPICS as MCAP_TOPICS, arena_markers, header, sensor_links, transform

@@ -131,7 +131,6 @@ class LiveEncoder:
             emit(topic, t, odometry(t, child, *now, v, w))
 
 
-
 def _drain(conn: socket.socket, buf: bytearray, view: memoryview, encoder: LiveEncoder, pending, server) -> bool:
     """Apply everything the loop has sent; False when it said ``close`` or went."""
     while True:

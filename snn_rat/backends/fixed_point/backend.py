@@ -178,14 +178,14 @@ class FixedPointBackend:
             a_m, a_s = coefficient(unit * p.get("gain", 1.0), self.fmt.coefficient_bits)
             b_m, b_s = coefficient(p["eta"] / self._impulse if p["rule"] == "oja" else unit,
                                    self.fmt.coefficient_bits)
-            # the error rule's decay: dw = -eta decay w -> dm = -C m
+            # the error rule's decay: dw = -eta decay w -> dm = -C m (no decay: C = 0, shift 0)
             c_m, c_s = coefficient(p["eta"] * p.get("decay", 0.0), self.fmt.coefficient_bits)
-            shift = max(0, -a_s, -b_s, -c_s if c_m else 0)
+            shift = max(0, -a_s, -b_s, -c_s)
             if shift > 62:
                 raise ValueError(f"plastic synapse {k}: the learning rule's coefficients need a {shift}-bit "
                                  f"accumulator; raise fixed_point.coefficient_bits or eta")
             self._coef.append({"a": a_m << (a_s + shift), "b": b_m << (b_s + shift),
-                               "c": c_m << (c_s + shift) if c_m else 0, "shift": shift,
+                               "c": c_m << (c_s + shift), "shift": shift,
                                "lo": max(lo, math.ceil(p["w_min"] / step - 1e-9)),
                                "hi": min(hi, math.floor(p["w_max"] / step + 1e-9)),
                                "pre": int(c.pre[k]), "post": j, "k": k, "error": p["rule"] == "error",

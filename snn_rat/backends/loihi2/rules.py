@@ -21,7 +21,7 @@ every connection use the most of its 8 bits (``A`` as near as it can get below `
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from fractions import Fraction
 
 WEIGHT_BITS = 8           # Dense weights: 8-bit magnitude (excitatory: 0..255)
@@ -213,11 +213,10 @@ def decay_literal(value: float, y3: int | None = None) -> tuple[int, int, int]:
     for e in range(MIN_LITERAL_EXP, MAX_LITERAL_EXP + 1):
         for m in range(1, MAX_LITERAL_MANT + 1):
             unit = m * 2.0 ** (e - C_SHIFT)
-            cands = [y3] if y3 is not None else [min(max(int(round(value / unit)), 1), (1 << 7) - 1)]
-            for y in cands:
-                err = abs(math.log(m * y * 2.0 ** (e - C_SHIFT) / value))
-                if best is None or err < best[0] - 1e-12:
-                    best = (err, m, e, y)
+            y = y3 if y3 is not None else min(max(int(round(value / unit)), 1), (1 << 7) - 1)
+            err = abs(math.log(y * unit / value))
+            if best is None or err < best[0] - 1e-12:
+                best = (err, m, e, y)
     return best[1], best[2], best[3]
 
 
@@ -225,8 +224,6 @@ def _fit_decays(process: str, plastic: list[tuple[str, dict]], out: dict[str, tu
     """The decay term of each error-rule connection onto ``process`` (in place): one
     ``y3`` for all (the first's), each its own literal; refuses one more than 8% off (a
     literal's 3-bit mantissa alone is up to 7% off)."""
-    from dataclasses import replace
-
     y3 = None
     for name, p in plastic:
         value = p["eta"] * p.get("decay", 0.0)
