@@ -41,6 +41,7 @@ from pathlib import Path
 import numpy as np
 
 from ...results.conditioning import RULES, collect, per_minute, rule_of
+from .metrics import rows_until_first_bump
 
 SEEDS = 10   # the battery's seeds, 0-9: a cell over fewer says it is partial
 
@@ -205,8 +206,7 @@ def no_rise_before_first_bump(run, label: str = "color_red->avoid") -> bool:
     may lower it."""
     ph = run.phase("training")
     w = ph.column("plastic_weights", label)
-    contact = np.flatnonzero(ph.stream("bumper_contact") > 0)
-    until = int(contact[0]) + 1 if contact.size else len(w)
+    until = rows_until_first_bump(np.flatnonzero(ph.stream("bumper_contact") > 0), len(w))
     return bool(np.all(w[:until] <= w[0]))
 
 

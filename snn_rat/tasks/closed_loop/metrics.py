@@ -130,13 +130,20 @@ def phase_summary(rec, arena, spec) -> dict:
     return p
 
 
+def rows_until_first_bump(bumps: np.ndarray, n: int) -> int:
+    """How many recorded rows come before the first bump, counting the tick that reports
+    it (all ``n`` when there is none): the stretch in which a weight learned from bumps
+    must not have risen yet."""
+    return int(bumps[0]) + 1 if bumps.size else n
+
+
 def _bump_measures(t: np.ndarray, dur: float, bumps: np.ndarray, pw: np.ndarray, w: np.ndarray, spec) -> dict:
     """Whether the plastic weights held until the first bump (a phase that learns with
     bumpers), the bump rate (per min) in the first and last third, and the first bump's
     time and the weight before it."""
     p = {}
     if len(pw) and spec is not None and spec.plasticity and spec.bumpers:
-        until = bumps[0] + 1 if bumps.size else len(pw)  # rows recorded up to the tick that reports the first bump
+        until = rows_until_first_bump(bumps, len(pw))
         p["plastic_unchanged_until_first_bump"] = bool(np.array_equal(pw[:until], np.broadcast_to(pw[0], pw[:until].shape)))
     if dur > 0:
         third = dur / 3
