@@ -89,6 +89,17 @@ def test_a_consistent_effect_in_the_predicted_direction_is_shown_and_its_reverse
     assert cond.effect(ACQ, {}) is None
 
 
+def test_no_difference_in_any_seed_is_not_shown_and_says_why_it_has_no_p_value():
+    """Every seed the same on both sides (a cue that fires avoid at every chance in the
+    design and in its control): the signed-rank test has nothing to rank, and the cell says
+    so instead of printing p = nan."""
+    same = {s: fake_run(s, 6, 6) for s in range(10)}
+    e = cond.effect(ACQ, same)
+    assert e["verdict"] == "not shown" and e["paired"].median_difference == 0
+    cell = cond._cell(e)
+    assert "no test (every difference 0)" in cell and "nan" not in cell
+
+
 def test_both_directions_ask_the_same_evidence():
     """A sign -1 phenomenon (blocking: blue after red gains less): the data of a shown
     effect reversed are opposite, and an interval that excludes 0 with p >= 0.05 (nine

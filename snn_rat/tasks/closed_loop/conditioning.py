@@ -149,8 +149,10 @@ def _cell(e: dict | None, fmt: str = "{:.2f}") -> str:
     d, a, b = e["paired"], e["design"], e["control"]
     f, sf = fmt.format, fmt.replace("{:", "{:+").format
     partial = f"**partial: {len(e['seeds'])} of {SEEDS} seeds**; " if len(e["seeds"]) < SEEDS else ""
+    # the signed-rank test drops zero differences: with none left it has nothing to rank
+    p = "no test (every difference 0)" if math.isnan(d.wilcoxon_p) and d.n else f"p = {d.wilcoxon_p:.3g}"
     return (f"{partial}**{e['verdict']}**: {f(a.median)} vs {f(b.median)}; difference {sf(d.median_difference)} "
-            f"[{sf(d.ci_low)}, {sf(d.ci_high)}], p = {d.wilcoxon_p:.3g} (seeds {_seeds(e['seeds'])})")
+            f"[{sf(d.ci_low)}, {sf(d.ci_high)}], {p} (seeds {_seeds(e['seeds'])})")
 
 
 def _seeds(seeds: list[int]) -> str:
