@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from .core.config import ConfigError, apply_overrides, build, load_toml, to_dict
+from .core.provenance import package_commit
 from .core.resources import resolve
 from .core.signals import StopRequest, exit_code, signal_name
 from .results import store
@@ -80,11 +81,29 @@ def config_hash(cfg, files, seed: int) -> str:
     default), the resolved files it names (arena, robot, circuit,
     bindings, after every override) and the seed.  ``run.json`` keeps it, so a sweep can
     tell a finished run of the same config from one of another."""
+    return _sha256({"experiment": _hashed_experiment(cfg), "files": _canonical(files), "seed": int(seed)})
+
+
+def setup_hash(cfg, files) -> str:
+    """SHA-256 (hex) of what decides a run's result but its seed: :func:`config_hash`'s
+    data without the run's seed and the experiment file's own.  Runs of one set-up on
+    several seeds share it, whichever checkout or machine made them (paths count by file
+    name), so a table that pools runs by set-up reads it from ``run.json``."""
+    exp = _hashed_experiment(cfg)
+    if isinstance(exp, dict):
+        exp = {k: v for k, v in exp.items() if k != "seed"}
+    return _sha256({"experiment": exp, "files": _canonical(files)})
+
+
+def _hashed_experiment(cfg):
     exp = _canonical(cfg)
     if isinstance(exp, dict):
         exp = {k: v for k, v in exp.items() if k not in EXECUTION_KEYS
                and not (k in HASH_NEUTRAL_DEFAULTS and v == HASH_NEUTRAL_DEFAULTS[k])}
-    data = {"experiment": exp, "files": _canonical(files), "seed": int(seed)}
+    return exp
+
+
+def _sha256(data) -> str:
     text = json.dumps(data, sort_keys=True, allow_nan=True, default=str)
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
@@ -218,7 +237,8 @@ def run_experiment(name: str | Path = DEFAULT_EXPERIMENT, out: str | Path | None
     out = Path(out) if out is not None else store.unique_run_dir(cfg.name)
     config = {"experiment": to_dict(cfg), "source": str(path), "seed": seed,
               "overrides": list(overrides)}
-    run_dir = store.create_run_dir(out, task.kind, seed, config, config_hash=config_hash(cfg, files, seed))
+    run_dir = store.create_run_dir(out, task.kind, seed, config, config_hash=config_hash(cfg, files, seed),
+                                   setup_hash=setup_hash(cfg, files), commit=package_commit())
     with StopRequest() as stop:
         try:
             task.run(cfg, seed, run_dir, progress=progress, overrides=others, stop=stop, files=files, **streamed)

@@ -149,14 +149,29 @@ def test_the_command_reads_real_runs_and_refuses_what_it_must(tmp_path, capsys):
     # one seed twice, or one design and rule from two set-ups (here another gain): refused
     assert cond.main([str(folder), str(folder)]) == 2
     assert "seed 0 of conditioning_acquisition (error-driven rule) twice" in capsys.readouterr().err
-    other = tmp_path / "other" / "runs" / "circuit=conditioning_error" / "seed-1"
-    shutil.copytree(run_dir, other)
-    config = json.loads((other / "config.json").read_text())
-    config["circuit"]["plastic"][0]["gain"] *= 2
-    (other / "config.json").write_text(json.dumps(config))
-    (other / "run.json").write_text((other / "run.json").read_text().replace('"seed": 0', '"seed": 1'))
-    assert cond.main([str(folder), str(tmp_path / "other")]) == 2
+    info = json.loads((run_dir / "run.json").read_text())
+    assert len(info["setup_hash"]) == 64 and info["setup_hash"] != info["config_hash"]
+
+    def another_seed(name, edit_config, setup_hash):
+        other = tmp_path / name / "runs" / "circuit=conditioning_error" / "seed-1"
+        shutil.copytree(run_dir, other)
+        config = json.loads((other / "config.json").read_text())
+        edit_config(config)
+        (other / "config.json").write_text(json.dumps(config))
+        (other / "run.json").write_text(json.dumps({**info, "seed": 1, "setup_hash": setup_hash}))
+        return str(tmp_path / name)
+
+    def double_gain(config):
+        config["circuit"]["plastic"][0]["gain"] *= 2
+
+    def moved(config):                   # the same files, read from another checkout
+        config["source"] = "/elsewhere/" + Path(config["source"]).name
+
+    assert cond.main([str(folder), another_seed("gain", double_gain, "0" * 64)]) == 2
     assert "different set-ups" in capsys.readouterr().err
+    pooled = tmp_path / "pooled.md"
+    assert cond.main([str(folder), another_seed("moved", moved, info["setup_hash"]), "--out", str(pooled)]) == 0
+    assert "seeds 0-1" in pooled.read_text()
     # the README's block is replaced, the rest of the file kept; no block: refused
     readme = tmp_path / "README.md"
     readme.write_text(f"# top\n\n{cond.README_BEGIN}\nold\n{cond.README_END}\n\n## after\n")

@@ -100,3 +100,19 @@ def test_extra_arcs_for_discrimination():
     a = load_arena("open_field", ['arena.arcs=[{color="red", center_deg=0, width_deg=60}, '
                                   '{color="blue", center_deg=180, width_deg=40}]'])
     assert a.segment_colors().count("blue") == 8
+
+
+def test_the_setup_hash_leaves_out_the_seed_and_nothing_else():
+    """Runs of one set-up on two seeds (the run's or the file's) share a setup hash and
+    differ in their config hash; another phase length, or another circuit, is another
+    set-up."""
+    from snn_rat.experiment import config_hash, prepare, setup_hash
+
+    p = prepare("conditioning_acquisition", ("circuit=conditioning_error",))
+    assert setup_hash(p.cfg, p.files) == setup_hash(prepare("conditioning_acquisition", (
+        "circuit=conditioning_error", "seed=7")).cfg, p.files)
+    assert config_hash(p.cfg, p.files, 0) != config_hash(p.cfg, p.files, 1)
+    other = prepare("conditioning_acquisition", ("circuit=conditioning_error", "phases.test.duration_s=60"))
+    assert setup_hash(other.cfg, other.files) != setup_hash(p.cfg, p.files)
+    oja = prepare("conditioning_acquisition", ("circuit=conditioning",))
+    assert setup_hash(oja.cfg, oja.files) != setup_hash(p.cfg, p.files)

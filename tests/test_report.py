@@ -75,8 +75,15 @@ def test_the_head_names_the_sweep_command_the_commit_and_the_report_command(swee
     for spec in specs:
         assert json.loads((done / "runs" / "base" / f"seed-{spec.seed}" / "run.json").read_text())[
             "config_hash"] == spec.config_hash
-    # the runs keep no commit: the file says so, with the version they keep
-    assert "Runs made at: commit not recorded" in text and f"package version `{__version__}`" in text
+    # the runs keep the package's commit when it runs from a git checkout of its own (an
+    # installed package has none, and the file says so, with the version the runs keep)
+    from snn_rat.core.provenance import package_commit
+
+    at = package_commit()
+    if at is None:
+        assert "Runs made at: commit not recorded" in text and f"package version `{__version__}`" in text
+    else:
+        assert f"Runs made at commit `{at}`." in text
     assert f"Written by `snn-rat report {done} -o {out}`" in text
     assert "partial" not in text
 
@@ -172,6 +179,7 @@ def test_a_commit_the_run_folders_keep_heads_the_file_and_a_stale_sweep_json_is_
     for seed, where in ((0, "commit"), (1, "provenance")):
         f = copy / "runs" / "base" / f"seed-{seed}" / "run.json"
         info = json.loads(f.read_text())
+        info.pop("commit", None)                   # the one the run keeps, replaced by the test's
         info.update({"commit": "abc1234"} if where == "commit" else {"provenance": {"git": {"commit": "abc1234"}}})
         f.write_text(json.dumps(info))
     out = tmp_path / "result.md"

@@ -38,10 +38,19 @@ def setup(run) -> str:
     return json.dumps([exp] + [c.get(k) for k in ("arena", "robot", "circuit", "bindings")], sort_keys=True)
 
 
+def same_setup(a, b) -> bool:
+    """Whether two runs are of one set-up: by the ``setup_hash`` their ``run.json`` keep
+    (:func:`snn_rat.experiment.setup_hash`: paths by file name, keys added since at their
+    defaults left out, so runs of two checkouts or versions of one set-up pool), else, for
+    runs made before it was kept, by their resolved configs (:func:`setup`)."""
+    ha, hb = a.info.get("setup_hash"), b.info.get("setup_hash")
+    return ha == hb if ha and hb else setup(a) == setup(b)
+
+
 def collect(folders: list[str]) -> dict:
     """Every complete run of the folders: ``{(experiment, instrumental, rule): {seed: run}}``.
 
-    The runs of one key must share one set-up (:func:`setup`): a table that pooled, say, two
+    The runs of one key must share one set-up (:func:`same_setup`): a table that pooled, say, two
     circuits of the same rule or two lengths of one design would present a mixture as one
     result, so that is refused, naming the two runs; and so is one seed found twice."""
     out: dict = {}
@@ -53,7 +62,7 @@ def collect(folders: list[str]) -> dict:
                 continue
             key = (run.config["experiment"]["name"], instrumental(run), rule_of(run))
             seed = int(run.info["seed"])
-            if key in first and setup(run) != setup(first[key]):
+            if key in first and not same_setup(run, first[key]):
                 raise ValueError(f"{path} and {first[key].path}: runs of {key[0]} ({RULES[key[2]]} rule"
                                  f"{', instrumental' if key[1] else ''}) with different set-ups (circuit, "
                                  "design, world or bindings): pass the sweep folders of one")

@@ -3,8 +3,9 @@
 A run is a folder::
 
     run.json        kind, status (running | complete | interrupted | failed), seed, package
-                    version, the hash of the resolved config; for a run cut short, where
-                    it stopped and why
+                    version, the hash of the resolved config with and without the seed
+                    (config_hash, setup_hash), the package's commit when it runs from a
+                    git checkout; for a run cut short, where it stopped and why
     timing.json     wall-clock time of each phase and of the parts of its tick
     config.json     the resolved configuration (every key, after overrides)
     schema.json     every recorded stream with its unit and rate (closed-loop runs)
@@ -165,9 +166,13 @@ def unique_run_dir(name: str, root: str | Path = "runs") -> Path:
             continue
 
 
-def create_run_dir(out: str | Path, kind: str, seed: int, config: dict, config_hash: str | None = None) -> Path:
-    """Create a new run folder at ``out`` and mark it running; ``config_hash`` (of the
-    resolved config, :func:`snn_rat.experiment.config_hash`) goes into ``run.json``.
+def create_run_dir(out: str | Path, kind: str, seed: int, config: dict, config_hash: str | None = None,
+                   setup_hash: str | None = None, commit: str | None = None) -> Path:
+    """Create a new run folder at ``out`` and mark it running.  ``run.json`` keeps
+    ``config_hash`` (of the resolved config and the seed,
+    :func:`snn_rat.experiment.config_hash`), ``setup_hash`` (the same without the seed,
+    :func:`snn_rat.experiment.setup_hash`) and ``commit`` (the package's checkout,
+    :func:`snn_rat.core.provenance.package_commit`), each where given.
 
     ``out`` must not exist or be an empty folder: an existing run is never overwritten.
     """
@@ -180,8 +185,9 @@ def create_run_dir(out: str | Path, kind: str, seed: int, config: dict, config_h
     out.mkdir(parents=True, exist_ok=True)
     write_json(out / "config.json", config)
     info = {"kind": kind, "status": "running", "seed": seed, "version": __version__}
-    if config_hash is not None:
-        info["config_hash"] = config_hash
+    for key, value in (("config_hash", config_hash), ("setup_hash", setup_hash), ("commit", commit)):
+        if value is not None:
+            info[key] = value
     _write_run_file(out, info)
     return out
 
