@@ -189,3 +189,25 @@ def test_a_commit_the_run_folders_keep_heads_the_file_and_a_stale_sweep_json_is_
     shutil.copy(stopped / "results.csv", copy / "results.csv")   # says 1 of 2 where sweep.json says 2 of 2
     code, _, err = _report(capsys, copy, "-o", out, "--force")
     assert code == 2 and f"{copy}: sweep.json counts 2 of 2 runs complete, results.csv 1 of 2" in err
+
+
+def test_a_sweep_made_from_another_checkout_names_the_bundled_experiment(tmp_path, monkeypatch):
+    """``sweep.json`` keeps the experiment's absolute path; a file outside the current
+    folder that is byte for byte a bundled experiment is named as the bundled one (not by
+    another machine's or checkout's path), and one that differs keeps its path."""
+    from snn_rat.core.resources import data_dir
+    from snn_rat.sweeps.markdown import experiment_text
+
+    bundled = data_dir("experiments") / "conditioning_blocking.toml"
+    elsewhere = tmp_path / "checkout" / "experiments" / bundled.name
+    elsewhere.parent.mkdir(parents=True)
+    elsewhere.write_bytes(bundled.read_bytes())
+    monkeypatch.chdir(bundled.parents[1])
+    assert experiment_text(str(elsewhere)) == "experiments/conditioning_blocking.toml"
+    monkeypatch.chdir(tmp_path)
+    assert experiment_text(str(elsewhere)) == "checkout/experiments/conditioning_blocking.toml"   # under the folder
+    (tmp_path / "other").mkdir()
+    monkeypatch.chdir(tmp_path / "other")                    # neither file under it: the bundled name
+    assert experiment_text(str(elsewhere)) == "conditioning_blocking"
+    elsewhere.write_text(bundled.read_text() + "\n# changed\n")
+    assert experiment_text(str(elsewhere)) == str(elsewhere)

@@ -216,9 +216,30 @@ def seeds_text(seeds) -> str:
 
 def experiment_text(experiment: str) -> str:
     """The experiment as the command names it: a file under the current folder by its
-    relative path, a name or any other path as recorded."""
+    relative path; a file elsewhere that is byte for byte a bundled experiment (a sweep made
+    from another checkout) by the bundled file's path under the current folder, else by its
+    bundled name; a name or any other path as recorded."""
     p = Path(experiment)
-    return str(p.relative_to(Path.cwd())) if p.is_absolute() and p.is_relative_to(Path.cwd()) else experiment
+    if not p.is_absolute():
+        return experiment
+    if p.is_relative_to(Path.cwd()):
+        return str(p.relative_to(Path.cwd()))
+    twin = bundled_twin(p)
+    if twin is None:
+        return experiment
+    return str(twin.relative_to(Path.cwd())) if twin.is_relative_to(Path.cwd()) else twin.stem
+
+
+def bundled_twin(path: Path) -> Path | None:
+    """The bundled experiment file of ``path``'s name if it holds the same bytes (None when
+    either is missing or they differ)."""
+    from ..core.resources import data_dir
+
+    twin = (data_dir("experiments") / path.name).resolve()
+    try:
+        return twin if twin.read_bytes() == path.read_bytes() else None
+    except OSError:
+        return None
 
 
 def sweep_command(info: dict, out: str) -> str:
