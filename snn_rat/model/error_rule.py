@@ -39,7 +39,10 @@ absent learns nothing), and with ``decay = 0`` the weight stops where the post n
 rate during the cue is ``nu_post* = gain (tau_teacher / tau_post) nu_teacher``: the
 teacher's rate, with ``gain = 1`` and equal time constants; with ``decay > 0`` where
 ``decay w* = gain tau_teacher nu_teacher - tau_post nu_post``.  Several cues onto one post neuron share one
-prediction ``y``, so a cue already predicting the US leaves a new one nothing to learn.
+prediction ``y``, so with ``decay = 0`` a cue already predicting the US leaves a new one
+nothing to learn (blocking).  The own term works against that: with ``decay > 0`` every
+cue present heads for the same ``w*``, at the rate ``eta decay nu_pre``, whatever it
+learned before, so a head start fades instead of blocking (``docs/CONDITIONING.md``).
 Weights at ``w_min = 0`` cannot go negative: no conditioned inhibition, so a cue that
 predicts the US's absence is not learned.  On a chip's learning engine the rule is a sum
 of products over the pre spike ``x0``, a post trace ``y1``, a third-factor trace and the
