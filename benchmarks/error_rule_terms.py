@@ -9,9 +9,9 @@ The rule (:mod:`snn_rat.model.error_rule`) moves a weight at each pre spike by
 ``eta (gain r - y - decay w)``, with ``r`` the teacher's trace (``dr/dt = -r / tau_teacher``,
 ``r += 1`` per teacher spike) and ``y`` the post neuron's (``tau_post``, ``y += 1`` per post
 spike).  From a run's recorded spikes this rebuilds both traces at every pre spike of the
-phase (the teacher's spike in the same step counted first, the post's after, as the
-backends do; the trace is exact between spikes, so it matches the backends' to their time
-step) and prints, per run, phase and synapse: the pre spikes, the means of ``gain r`` and
+phase as the numpy reference of the rule does (:func:`snn_rat.model.error_rule.error_traces`:
+the teacher's spike in the same step counted first, the post's after, as the backends do)
+and prints, per run, phase and synapse: the pre spikes, the means of ``gain r`` and
 ``y`` over them (the weight's net change over the phase is ``eta`` times the pre spikes
 times the mean of ``gain r - y - decay w``, before clipping), and ``decay w`` at the phase's
 start and end (``w`` from the recorded weights).  Then, per sweep, phase and synapse, the medians over the runs.
@@ -35,36 +35,20 @@ sys.path.insert(0, str(Path(__file__).parent))
 from report import Tee, check_new, run_name, sweeps_of, write_markdown  # noqa: E402
 
 
-def trace_at(spikes: np.ndarray, at: np.ndarray, tau_s: float, inclusive: bool) -> np.ndarray:
-    """``sum_k exp(-(t - s_k) / tau)`` over the spikes ``s_k`` before each time ``t`` of
-    ``at`` (at or before it when ``inclusive``), by the recursion ``v_k = v_{k-1}
-    exp(-(s_k - s_{k-1}) / tau) + 1`` just after each spike."""
-    s = np.sort(np.asarray(spikes, dtype=float))
-    at = np.asarray(at, dtype=float)
-    if s.size == 0:
-        return np.zeros(at.size)
-    v = np.empty(s.size)
-    v[0] = 1.0
-    for k in range(1, s.size):
-        v[k] = v[k - 1] * np.exp(-(s[k] - s[k - 1]) / tau_s) + 1.0
-    idx = np.searchsorted(s, at, side="right" if inclusive else "left") - 1
-    out = np.zeros(at.size)
-    ok = idx >= 0
-    out[ok] = v[idx[ok]] * np.exp(-(at[ok] - s[idx[ok]]) / tau_s)
-    return out
+def terms(run, phase: str, spikes: dict, syn: dict) -> dict | None:
+    """One error-rule synapse's terms over one phase's pre spikes (``spikes``: the phase's
+    spike trains by neuron), or None if it has none; the traces as the reference rule
+    reads them (:func:`snn_rat.model.error_rule.error_traces`)."""
+    from snn_rat.model.error_rule import error_traces
 
-
-def terms(run, phase: str, syn: dict) -> dict | None:
-    """One error-rule synapse's terms over one phase's pre spikes (None if it has none)."""
-    sp = run.spikes(phase)
-    pre = np.asarray(sp.get(syn["pre"], []), dtype=float)
     label = f"{syn['pre']}->{syn['post']}"
     w = run.phase(phase).column("plastic_weights", label)
-    if pre.size == 0 or len(w) == 0:
+    pre = spikes.get(syn["pre"], [])
+    if len(pre) == 0 or len(w) == 0:
         return None
-    r = trace_at(sp.get(syn["teacher"], []), pre, syn["tau_teacher_s"], inclusive=True)
-    y = trace_at(sp.get(syn["post"], []), pre, syn["tau_post_s"], inclusive=False)
-    return {"pre": int(pre.size), "target": float(np.mean(syn["gain"] * r)), "y": float(np.mean(y)),
+    _, r, y = error_traces(pre, spikes.get(syn["teacher"], []), spikes.get(syn["post"], []),
+                           syn["tau_teacher_s"], syn["tau_post_s"])
+    return {"pre": int(len(pre)), "target": float(np.mean(syn["gain"] * r)), "y": float(np.mean(y)),
             "own0": float(syn["decay"] * w[0]), "own1": float(syn["decay"] * w[-1])}
 
 
@@ -92,8 +76,9 @@ def main(argv=None) -> int:
         if not syns:
             sys.exit(f"{path}: no error-rule synapse from {sorted(wanted)} in its circuit (circuit=conditioning_error?)")
         for phase in args.phases.split(",") if args.phases else run.phases:
+            spikes = run.spikes(phase)
             for syn in syns:
-                t = terms(run, phase, syn)
+                t = terms(run, phase, spikes, syn)
                 if t is None:
                     continue
                 label = f"{syn['pre']}->{syn['post']}"

@@ -76,7 +76,21 @@ def error_spikes(w0: float, pre_times, teacher_times, post_times, eta: float, ta
                  w_max: float = math.inf, decay: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """The spike form, event by event, in numpy: the reference for the backends.
 
-    Returns the times of the pre spikes and the weight after each.  Events at the same
+    Returns the times of the pre spikes and the weight after each, from the traces
+    :func:`error_traces` gives at them."""
+    out_t, r, y = error_traces(pre_times, teacher_times, post_times, tau_teacher_s, tau_post_s)
+    w = w0
+    out_w = np.empty(len(out_t))
+    for k in range(len(out_t)):
+        w = min(max(w + eta * (gain * r[k] - y[k] - decay * w), w_min), w_max)
+        out_w[k] = w
+    return out_t, out_w
+
+
+def error_traces(pre_times, teacher_times, post_times, tau_teacher_s: float,
+                 tau_post_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The teacher's trace ``r`` and the post's ``y`` at each pre spike, as the update
+    there reads them: returns the pre spikes' times, ``r`` and ``y``.  Events at the same
     time: the teacher's spike first, then the pre spike's update, then the post spike's
     trace increment (the order the backends keep within a time step)."""
     order = {"teacher": 0, "pre": 1, "post": 2}
@@ -85,8 +99,7 @@ def error_spikes(w0: float, pre_times, teacher_times, post_times, eta: float, ta
                     + [(float(t), order["post"]) for t in post_times])
     r = y = 0.0
     t_last = 0.0
-    w = w0
-    out_t, out_w = [], []
+    out_t, out_r, out_y = [], [], []
     for t, kind in events:
         r *= math.exp(-(t - t_last) / tau_teacher_s)
         y *= math.exp(-(t - t_last) / tau_post_s)
@@ -94,12 +107,12 @@ def error_spikes(w0: float, pre_times, teacher_times, post_times, eta: float, ta
         if kind == 0:
             r += 1.0
         elif kind == 1:
-            w = min(max(w + eta * (gain * r - y - decay * w), w_min), w_max)
             out_t.append(t)
-            out_w.append(w)
+            out_r.append(r)
+            out_y.append(y)
         else:
             y += 1.0
-    return np.array(out_t), np.array(out_w)
+    return np.array(out_t), np.array(out_r), np.array(out_y)
 
 
 def equilibrium_post_hz(teacher_hz: float, tau_teacher_s: float, tau_post_s: float, gain: float = 1.0) -> float:
